@@ -1,0 +1,48 @@
+"""buildModelFMU: Modelica class -> FMI 2.0 Co-Simulation FMU, rebuilt only when changed."""
+
+import dataclasses
+import time
+from pathlib import Path
+
+from . import causal, frontend, fmu
+from .errors import BuildError
+
+
+@dataclasses.dataclass
+class BuildResult:
+    path: Path
+    rebuilt: bool
+    seconds: float
+    class_name: str
+
+
+def causal_model(sources, class_name):
+    """The causal ODE of one class (used by the builder and by reference integrations)."""
+    model, info = frontend.front_end(sources, class_name)
+    return causal.causalize(model, info)
+
+
+def build_model_fmu(sources, class_name, out_dir=".", file_name_prefix=None, version="2.0",
+                    fmu_type="cs", force=False):
+    """Build ``class_name`` from the loaded sources into ``out_dir/<prefix>.fmu``."""
+    if str(version) != "2.0":
+        raise BuildError(f'buildModelFMU: version="{version}" is not supported (expected "2.0")')
+    if fmu_type != "cs":
+        raise BuildError(f'buildModelFMU: fmuType="{fmu_type}" is not supported: this builder '
+                         'writes Co-Simulation FMUs with an embedded solver (expected fmuType="cs")')
+    prefix = file_name_prefix or class_name.replace(".", "_")
+    if not prefix.isidentifier():
+        raise BuildError(f"buildModelFMU: fileNamePrefix {prefix!r} must be a C identifier "
+                         "(it becomes the FMU's modelIdentifier)")
+    out = Path(out_dir) / f"{prefix}.fmu"
+    t0 = time.perf_counter()
+    # the hash is taken over the *flattened* class, so editing one component rebuilds
+    # only the FMUs that contain it
+    flat = frontend.flatten(sources, class_name)
+    build_id = fmu.build_hash({class_name: str(flat.classes[class_name])}, class_name, prefix)
+    if not force and out.exists() and fmu.existing_hash(out) == build_id:
+        return BuildResult(out, False, time.perf_counter() - t0, class_name)
+    info = frontend.rewrite(flat, class_name, sources)
+    cm = causal.causalize(frontend.to_casadi(flat, class_name), info)
+    fmu.write_fmu(cm, prefix, out, build_id)
+    return BuildResult(out, True, time.perf_counter() - t0, class_name)

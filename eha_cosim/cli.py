@@ -1,0 +1,96 @@
+"""The ``eha-cosim`` command line.
+
+Every user-facing failure is printed as one clear ``error:`` line (file, line, key or
+variable, and what was expected) with exit code 1; ``--debug`` shows the traceback.
+"""
+
+import argparse
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parent.parent
+DEFAULT_SCRIPT = PROJECT_ROOT / "modelica" / "build_fmus.mos"
+
+
+def _user_errors():
+    """Exception types whose message is meant for the user (no traceback)."""
+    from .build.errors import BuildError
+    types = [BuildError]
+    try:
+        from .errors import InputError
+        types.append(InputError)
+    except ImportError:
+        pass
+    try:
+        from .master import MasterError
+        types.append(MasterError)
+    except ImportError:
+        pass
+    return tuple(types)
+
+
+def cmd_build(args):
+    script = Path(args.script)
+    if args.omc:
+        omc = shutil.which("omc")
+        if omc is None:
+            print("error: --omc given but no 'omc' on the PATH (OpenModelica is not installed)",
+                  file=sys.stderr)
+            return 1
+        # omc resolves relative paths from its working directory: run it where the script is
+        proc = subprocess.run([omc, script.name], cwd=script.resolve().parent)
+        return proc.returncode
+    from .build.mos import run_script
+    t0 = time.perf_counter()
+    results = run_script(script, force=args.force)
+    built = sum(r.rebuilt for r in results)
+    print(f"{len(results)} FMUs ({built} rebuilt, {len(results) - built} up to date) "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+def make_parser():
+    p = argparse.ArgumentParser(prog="eha-cosim", description=__doc__.splitlines()[0])
+    p.add_argument("--debug", action="store_true", help="show Python tracebacks on errors")
+    sub = p.add_subparsers(dest="command", required=True)
+    b = sub.add_parser("build", help="run a .mos build script (default modelica/build_fmus.mos)")
+    b.add_argument("script", nargs="?", default=str(DEFAULT_SCRIPT))
+    b.add_argument("--omc", action="store_true", help="hand the script to OpenModelica's omc")
+    b.add_argument("--force", action="store_true", help="rebuild even if up to date")
+    b.set_defaults(func=cmd_build)
+    for register in _extra_commands():
+        register(sub)
+    return p
+
+
+def _extra_commands():
+    """Sub-commands of other concerns register themselves here (run, check, ...)."""
+    regs = []
+    try:
+        from .runner.cli import register
+        regs.append(register)
+    except ImportError:
+        pass
+    return regs
+
+
+def main(argv=None):
+    parser = make_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args) or 0
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except _user_errors() as e:
+        if args.debug:
+            raise
+        print(f"error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
