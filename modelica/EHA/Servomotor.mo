@@ -1,0 +1,94 @@
+within EHA;
+model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_cmd -> speed PI -> current PI -> motor"
+  // Structure (thesis §3.3.5, Fig. 32; delays §4.1.3):
+  //   w_cmd   = u_cmd*w_max/u_max                      analog command, +-10 V = +-3000 rpm
+  //   w_cmd_d = delay(w_cmd, tau_mech)                  mechanical delay 4 ms
+  //   i_ref   = clamp(PI_w(w_cmd_d - w), +-I_max)       speed loop
+  //   i_ref_d = delay(i_ref, tau_el)                    electrical delay 2 ms
+  //   V       = clamp(PI_i(i_ref_d - i), +-V_supply)    current loop, 56 V bus
+  //   L di/dt = V - R i - K_w w                         Eq. 3.13
+  //   T_m     = K_t i                                   Eq. 3.14
+  //   J dw/dt = T_m - K_vm w - T_load                   Eq. 3.15 / 3.16 (T_load = pump torque)
+  // The thesis places the delays "at the current output" and "at the speed output"
+  // and measured them as pure lags of the responses (2 ms current step in torque
+  // mode, 6 ms = 2 + 4 ms speed step).  Here they act on the references, i.e. as
+  // transport delays in the drive's signal path: the measured lags are reproduced,
+  // the 2 ms delay lies inside the speed loop (it limits its bandwidth, as in the
+  // drive), and neither delay sits in a feedback measurement (a 6 ms delay in the
+  // speed feedback would limit the speed loop to ~15 Hz, below the 35 Hz the thesis
+  // model matched).  The drive gains are unknown (a black box estimated in the thesis
+  // from an unloaded 3000 rpm step): the values below are a chosen, plausible tuning
+  // (current loop: pole-zero cancellation of L/R at 2000 rad/s; speed loop:
+  // ~200 rad/s crossover, ~45 deg phase margin with the 2 ms delay), to be identified.
+  // The PI integrators use back-calculation anti-windup on the clamped output
+  // (k_aw = 0 gives a plain PI with clamped output).
+  //
+  // Effects hosted here (see EHA.Effects): drive_delay, torque_limit.
+  parameter Real w_max(unit = "rad/s") = 314.1592653589793 "speed at +-u_max: 3000 rpm (Table 6)";
+  parameter Real u_max(unit = "V") = 10 "analog command range +-10 V (§3.2)";
+  parameter Real R(unit = "Ohm") = 35e-3 "terminal resistance ph-ph (Table 5)";
+  parameter Real L(unit = "H") = 34.8e-6 "terminal inductance ph-ph (Table 5)";
+  parameter Real K_t(unit = "N.m/A") = 0.174 "torque constant (Table 5)";
+  parameter Real K_w(unit = "V.s/rad") = 0.14228451912415443 "speed constant 14.9e-3 V/rpm (Table 5) = 14.9e-3*60/(2 pi) V.s/rad";
+  parameter Real J(unit = "kg.m2") = 5.0e-4 "motor-pump inertia J_mp: chosen, rotor 4.2e-4 (Table 5) + ~0.8e-4 for pump gears and coupling (thesis: unknown, 'a little more')";
+  parameter Real K_vm(unit = "N.m.s/rad") = 1e-4 "motor + pump viscous friction: chosen (unknown in thesis; 0.03 N.m at 3000 rpm, consistent with the near-zero no-load current)";
+  parameter Real V_supply(unit = "V") = 56 "DC bus, clamp of the current-loop output (Table 2, Table 5)";
+  parameter Real I_max(unit = "A") = 100 "drive current limit: chosen, ~ stall torque 18 N.m / K_t = 103 A (Table 5)";
+  parameter Real tau_mech(unit = "s") = 4e-3 "mechanical delay (§4.1.3)";
+  parameter Real tau_el(unit = "s") = 2e-3 "electrical delay (§4.1.3)";
+  parameter Real Kp_w(unit = "A.s/rad") = 0.575 "speed-loop proportional gain: chosen, J*200 rad/s/K_t (unknown in thesis, §4.1.3)";
+  parameter Real Ki_w(unit = "A/rad") = 28.7 "speed-loop integral gain: chosen, Kp_w*50 rad/s (unknown in thesis, §4.1.3)";
+  parameter Real k_aw_w(unit = "1/s") = 50 "speed-loop anti-windup back-calculation gain: chosen, 1/Ti (0 = none)";
+  parameter Real Kp_i(unit = "V/A") = 0.0696 "current-loop proportional gain: chosen, L*2000 rad/s (unknown in thesis)";
+  parameter Real Ki_i(unit = "V/(A.s)") = 70 "current-loop integral gain: chosen, R*2000 rad/s (cancels the L/R pole; unknown in thesis)";
+  parameter Real k_aw_i(unit = "1/s") = 1000 "current-loop anti-windup back-calculation gain: chosen, 1/Ti = R/L (0 = none)";
+  // --- effect drive_delay: an extra transport delay of the speed command ---
+  parameter Boolean use_drive_delay = false "effect drive_delay: add a transport delay of the speed command (structural)" annotation(Evaluate = true);
+  parameter Real drive_delay_tau(unit = "s") = 1e-3 "effect drive_delay: extra command delay (chosen magnitude; only used if use_drive_delay)";
+  // --- effect torque_limit: current (torque) saturation below I_max ---
+  parameter Real torque_limit_fraction(unit = "1") = 1 "effect torque_limit: available fraction of I_max (1 = nominal)";
+
+  input Real u_cmd(unit = "V") "speed command, +-10 V = +-3000 rpm";
+  input Real T_load(unit = "N.m") "load torque on the shaft (pump torque, Eq. 3.16)";
+  output Real w(unit = "rad/s", start = 0, fixed = true) "motor = pump speed";
+  output Real i(unit = "A", start = 0, fixed = true) "motor current";
+  output Real T_m(unit = "N.m") "motor torque";
+
+  Real w_cmd(unit = "rad/s") "speed command";
+  Real w_cmd_e(unit = "rad/s") "speed command after the optional extra delay (effect drive_delay)";
+  Real w_cmd_d(unit = "rad/s") "speed command after the mechanical delay";
+  Real e_w(unit = "rad/s") "speed error";
+  Real i_int(unit = "A", start = 0, fixed = true) "speed-loop integrator";
+  Real i_ref_u(unit = "A") "unclamped current reference";
+  Real i_ref(unit = "A") "current reference, clamped to +-I_lim";
+  Real i_ref_d(unit = "A") "current reference after the electrical delay";
+  Real I_lim(unit = "A") "current limit in use";
+  Real e_i(unit = "A") "current error";
+  Real V_int(unit = "V", start = 0, fixed = true) "current-loop integrator";
+  Real V_u(unit = "V") "unclamped voltage command";
+  Real V(unit = "V") "motor terminal voltage, clamped to +-V_supply";
+equation
+  w_cmd = u_cmd*w_max/u_max;
+  if use_drive_delay then
+    w_cmd_e = delay(w_cmd, drive_delay_tau);
+  else
+    w_cmd_e = w_cmd;
+  end if;
+  w_cmd_d = delay(w_cmd_e, tau_mech);
+  // speed loop
+  I_lim = I_max*torque_limit_fraction;
+  e_w = w_cmd_d - w;
+  i_ref_u = Kp_w*e_w + i_int;
+  i_ref = min(max(i_ref_u, -I_lim), I_lim);
+  der(i_int) = Ki_w*e_w + k_aw_w*(i_ref - i_ref_u);
+  // current loop
+  i_ref_d = delay(i_ref, tau_el);
+  e_i = i_ref_d - i;
+  V_u = Kp_i*e_i + V_int;
+  V = min(max(V_u, -V_supply), V_supply);
+  der(V_int) = Ki_i*e_i + k_aw_i*(V - V_u);
+  // motor, Eq. 3.13-3.15
+  L*der(i) = V - R*i - K_w*w;
+  T_m = K_t*i;
+  J*der(w) = T_m - K_vm*w - T_load;
+end Servomotor;
