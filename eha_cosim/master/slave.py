@@ -1,0 +1,250 @@
+"""One FMU instance as the master drives it: fmpy for loading, raw ctypes calls in the hot loop.
+
+fmpy's high-level `setReal`/`getReal` build new ctypes arrays on every call; here the value
+references and value buffers are built once (the buffers are views into the master's
+numpy array), and the FMI functions fmpy loaded are called directly, with the status
+checked here so that an error names this FMU, the function and the time.
+"""
+from __future__ import annotations
+
+import ctypes
+import shutil
+from collections import deque
+from ctypes import byref, c_double, c_uint, c_void_p
+
+import numpy as np
+
+from .system import FMUInfo
+
+
+class FMUCallError(Exception):
+    """An FMI function returned fmi2Error/fmi2Discard/fmi2Fatal (or the FMU could not be loaded)."""
+
+    LABELS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+    def __init__(self, fmu: str, function: str, status: int, time: float | None = None, log=()):
+        self.fmu, self.function, self.status, self.time = fmu, function, status, time
+        self.log = list(log)
+        label = self.LABELS[status] if 0 <= status < len(self.LABELS) else f"status {status}"
+        at = f" at t = {time:.6g} s" if time is not None else ""
+        msg = f"FMU '{fmu}': {function} returned {label}{at}"
+        if self.log:
+            msg += "; FMU log: " + " | ".join(self.log[-3:])
+        super().__init__(msg)
+
+
+class Slave:
+    """A loaded, instantiated FMU (FMI 2.0 or 3.0 co-simulation)."""
+
+    def __init__(self, info: FMUInfo):
+        import fmpy
+        self.name = info.name
+        self.info = info
+        md = info.md
+        self.log: deque[str] = deque(maxlen=50)
+        self.unzipdir = None
+        self.fmu = None
+        self.component = None
+        self.v3 = info.fmi_major == 3
+        self._states: dict[str, c_void_p] = {}
+        try:
+            self.unzipdir = fmpy.extract(str(info.path))
+            kw = dict(guid=md.guid, unzipDirectory=self.unzipdir,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=info.name)
+            if self.v3:
+                from fmpy.fmi3 import FMU3Slave
+                kw["guid"] = md.instantiationToken
+                self.fmu = FMU3Slave(**kw)
+            else:
+                from fmpy.fmi2 import FMU2Slave
+                self.fmu = FMU2Slave(**kw)
+        except FMUCallError:
+            raise
+        except Exception as e:
+            self.close()
+            from .errors import MasterError
+            raise MasterError(f"FMU '{info.name}' ({info.path}): cannot load: {e}") from None
+        f = self.fmu._functions
+        p = "fmi3" if self.v3 else "fmi2"
+        self._set = f[p + ("SetFloat64" if self.v3 else "SetReal")]
+        self._get = f[p + ("GetFloat64" if self.v3 else "GetReal")]
+        self._do = f[p + "DoStep"]
+        self._getst = f.get(p + ("GetFMUState" if self.v3 else "GetFMUstate"))
+        self._setst = f.get(p + ("SetFMUState" if self.v3 else "SetFMUstate"))
+        self._freest = f.get(p + ("FreeFMUState" if self.v3 else "FreeFMUstate"))
+        if self.v3:
+            self._b = [ctypes.c_bool() for _ in range(3)]
+            self._lst = c_double()
+
+    # --- logging ------------------------------------------------------------------------
+    def _logger2(self, env, instance, status, category, message):
+        try:
+            label = FMUCallError.LABELS[status] if 0 <= status < 6 else str(status)
+            self.log.append(f"[{label}] {message.decode('utf-8', 'replace') if message else ''}")
+        except Exception:
+            pass
+
+    def _logger3(self, env, status, category, message):
+        self._logger2(env, None, status, category, message)
+
+    # --- life cycle ---------------------------------------------------------------------
+    def instantiate(self, logging_on: bool = False):
+        if self.v3:
+            self.fmu.instantiate(loggingOn=logging_on, logMessage=self._logger3)
+        else:
+            from fmpy import calloc, free
+            from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                                   fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+            cb = fmi2CallbackFunctions()
+            cb.logger = fmi2CallbackLoggerTYPE(self._logger2)
+            cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+            try:
+                from fmpy.logging import addLoggerProxy
+                addLoggerProxy(byref(cb))
+            except Exception:
+                pass
+            self._callbacks = cb
+            self.fmu.instantiate(callbacks=cb, loggingOn=logging_on)
+        self.component = self.fmu.component
+
+    def call(self, what: str, fn, *args, time=None):
+        """Call an fmpy high-level method, turning FMICallException into FMUCallError."""
+        from fmpy.fmi1 import FMICallException
+        try:
+            return fn(*args)
+        except FMICallException as e:
+            raise FMUCallError(self.name, e.function, e.status, time, self.log) from None
+
+    def setup(self, start_time: float, tolerance: float | None = None):
+        self._t0 = start_time
+        self._tol = tolerance
+        if not self.v3:
+            self.call("setup", self.fmu.setupExperiment, tolerance, start_time, None, time=start_time)
+
+    def enter_initialization(self):
+        if self.v3:
+            self.call("init", self.fmu.enterInitializationMode, self._tol, self._t0, None, time=self._t0)
+        else:
+            self.call("init", self.fmu.enterInitializationMode, time=self._t0)
+
+    def exit_initialization(self):
+        self.call("init", self.fmu.exitInitializationMode, time=self._t0)
+        if self.v3:
+            try:
+                self.fmu.enterStepMode()
+            except Exception:
+                pass
+
+    def set_start(self, var, value):
+        """Set a parameter/start value of any basic type (before initialization)."""
+        vr = [var.valueReference]
+        t = var.type
+        f = self.fmu
+        if t in ("Real", "Float64", "Float32"):
+            fn = f.setFloat64 if self.v3 else f.setReal
+            self.call("set", fn, vr, [float(value)])
+        elif t in ("Boolean",):
+            self.call("set", f.setBoolean, vr, [bool(value)])
+        elif t in ("String",):
+            self.call("set", f.setString, vr, [str(value)])
+        else:
+            fn = f.setInt32 if self.v3 else f.setInteger
+            self.call("set", fn, vr, [int(value)])
+
+    def get_any(self, var):
+        t = var.type
+        f = self.fmu
+        vr = [var.valueReference]
+        if t in ("Real", "Float64", "Float32"):
+            return (f.getFloat64 if self.v3 else f.getReal)(vr)[0]
+        if t == "Boolean":
+            return f.getBoolean(vr)[0]
+        if t == "String":
+            return f.getString(vr)[0]
+        return (f.getInt32 if self.v3 else f.getInteger)(vr)[0]
+
+    # --- hot path -----------------------------------------------------------------------
+    def bind(self, vrs, buf: np.ndarray, offset: int):
+        """Prebuilt (vr array, n, value pointer) for len(vrs) values at buf[offset:]."""
+        n = len(vrs)
+        vr = (c_uint * max(n, 1))(*vrs)
+        ptr = (c_double * max(n, 1)).from_address(buf.ctypes.data + 8 * offset)
+        return vr, n, ptr
+
+    def set_real(self, b, t=None):
+        vr, n, ptr = b
+        if n:
+            if self.v3:
+                st = self._set(self.component, vr, n, ptr, n)
+            else:
+                st = self._set(self.component, vr, n, ptr)
+            if st > 1:
+                raise FMUCallError(self.name, "fmi2SetReal" if not self.v3 else "fmi3SetFloat64", st, t, self.log)
+
+    def get_real(self, b, t=None):
+        vr, n, ptr = b
+        if n:
+            if self.v3:
+                st = self._get(self.component, vr, n, ptr, n)
+            else:
+                st = self._get(self.component, vr, n, ptr)
+            if st > 1:
+                raise FMUCallError(self.name, "fmi2GetReal" if not self.v3 else "fmi3GetFloat64", st, t, self.log)
+
+    def do_step(self, t, h):
+        if self.v3:
+            b = self._b
+            st = self._do(self.component, t, h, True, byref(b[0]), byref(b[1]), byref(b[2]), byref(self._lst))
+            if st <= 1 and b[1].value:
+                raise FMUCallError(self.name, "fmi3DoStep (terminateSimulation)", 3, t, self.log)
+        else:
+            st = self._do(self.component, t, h, 1)
+        if st > 1:
+            raise FMUCallError(self.name, "fmi3DoStep" if self.v3 else "fmi2DoStep", st, t, self.log)
+
+    # --- state rollback -----------------------------------------------------------------
+    def save_state(self, slot: str = "a", t=None):
+        s = self._states.get(slot)
+        if s is None:
+            s = c_void_p()
+            self._states[slot] = s
+        st = self._getst(self.component, byref(s))
+        if st > 1:
+            raise FMUCallError(self.name, "fmi2GetFMUstate", st, t, self.log)
+
+    def restore_state(self, slot: str = "a", t=None):
+        st = self._setst(self.component, self._states[slot])
+        if st > 1:
+            raise FMUCallError(self.name, "fmi2SetFMUstate", st, t, self.log)
+
+    def close(self):
+        """Free states and the instance, unload, delete the extracted files. Never raises."""
+        try:
+            if self.component is not None:
+                for s in self._states.values():
+                    if s.value:
+                        try:
+                            self._freest(self.component, byref(s))
+                        except Exception:
+                            pass
+                self._states.clear()
+                try:
+                    self.fmu.terminate()
+                except Exception:
+                    pass
+                try:
+                    self.fmu.freeInstance()  # also unloads the library
+                except Exception:
+                    pass
+                self.component = None
+            elif self.fmu is not None:
+                try:
+                    self.fmu.freeLibrary()
+                except Exception:
+                    pass
+        finally:
+            self.fmu = None
+            if self.unzipdir:
+                shutil.rmtree(self.unzipdir, ignore_errors=True)
+                self.unzipdir = None
