@@ -105,7 +105,7 @@ equation
   // valve closed: no flow, p_cdr = p_m.  The valve is open exactly when the open
   // solution lies below p_m, so p_cdr = min(p_m, open solution): explicit, continuous,
   // no algebraic loop and no extra stiff state.  Since k_cv >> K_elp, p_cdr stays
-  // within a few Pa of p_acc + p_cv whenever the lines are loaded (thesis Fig. 72).
+  // within ~2 kPa of p_acc + p_cv whenever the lines are loaded (thesis Fig. 72).
   p_cdr = min(0.5*(p_a + p_b), (K_elp*(p_a + p_b) + k_cv*(p_acc + p_cv))/(2*K_elp + k_cv));
   Q_leak_ext = K_elp*(p_a - p_cdr) + K_elp*(p_b - p_cdr);
   // pump port flows, Eq. 3.3/3.4

@@ -31,7 +31,7 @@ model LoadBench "Piston + rod, friction, end stops, lever with inertia, external
   parameter Real friction_asymmetric_v_stribeck(unit = "m/s") = 0.01 "effect friction_asymmetric: Stribeck velocity v_st";
   // --- effect structural_compliance: spring-damper between the piston and the load side ---
   parameter Boolean use_structural_compliance = false "effect structural_compliance: separate load mass on a spring-damper (structural); needs M_load > 0" annotation(Evaluate = true);
-  parameter Real structural_compliance_k(unit = "N/m") = 2e6 "effect structural_compliance: stiffness of the mounting/transmission (chosen: ~20 Hz with 137 kg)";
+  parameter Real structural_compliance_k(unit = "N/m") = 1e7 "effect structural_compliance: stiffness of the mounting/transmission (chosen magnitude: ~43 Hz with 135 kg; below ~3e6 N/m the 45000 rad/s/m loop reading the load side goes unstable)";
   parameter Real structural_compliance_d(unit = "N.s/m") = 2e3 "effect structural_compliance: damping of the mounting/transmission (chosen)";
   parameter Real structural_compliance_lvdt(unit = "1") = 1 "effect structural_compliance: where the LVDT reads, 0 = piston, 1 = load side of the compliance";
 

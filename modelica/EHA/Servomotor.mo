@@ -19,7 +19,10 @@ model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_c
   // model matched).  The drive gains are unknown (a black box estimated in the thesis
   // from an unloaded 3000 rpm step): the values below are a chosen, plausible tuning
   // (current loop: pole-zero cancellation of L/R at 2000 rad/s; speed loop:
-  // ~200 rad/s crossover, ~45 deg phase margin with the 2 ms delay), to be identified.
+  // Kp_w = J*200 rad/s/K_t, i.e. ~150-200 rad/s crossover with the reflected load,
+  // ~50 deg phase margin with the 2 ms delay, and a slow integral, Ti = 50 ms,
+  // so that a 3000 rpm step does not overshoot and the speed droops under load as
+  // in §4.3), to be identified.
   // The PI integrators use back-calculation anti-windup on the clamped output
   // (k_aw = 0 gives a plain PI with clamped output).
   //
@@ -37,8 +40,8 @@ model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_c
   parameter Real tau_mech(unit = "s") = 4e-3 "mechanical delay (§4.1.3)";
   parameter Real tau_el(unit = "s") = 2e-3 "electrical delay (§4.1.3)";
   parameter Real Kp_w(unit = "A.s/rad") = 0.575 "speed-loop proportional gain: chosen, J*200 rad/s/K_t (unknown in thesis, §4.1.3)";
-  parameter Real Ki_w(unit = "A/rad") = 28.7 "speed-loop integral gain: chosen, Kp_w*50 rad/s (unknown in thesis, §4.1.3)";
-  parameter Real k_aw_w(unit = "1/s") = 50 "speed-loop anti-windup back-calculation gain: chosen, 1/Ti (0 = none)";
+  parameter Real Ki_w(unit = "A/rad") = 11.5 "speed-loop integral gain: chosen, Kp_w/Ti with Ti = 50 ms (unknown in thesis, §4.1.3; a slow integral reproduces the speed droop under load of §4.3)";
+  parameter Real k_aw_w(unit = "1/s") = 200 "speed-loop anti-windup back-calculation gain: chosen, 10/Ti (0 = none)";
   parameter Real Kp_i(unit = "V/A") = 0.0696 "current-loop proportional gain: chosen, L*2000 rad/s (unknown in thesis)";
   parameter Real Ki_i(unit = "V/(A.s)") = 70 "current-loop integral gain: chosen, R*2000 rad/s (cancels the L/R pole; unknown in thesis)";
   parameter Real k_aw_i(unit = "1/s") = 1000 "current-loop anti-windup back-calculation gain: chosen, 1/Ti = R/L (0 = none)";

@@ -18,7 +18,7 @@ package Effects "Catalogue of optional physics (docs/design.md ids), hosted in t
   // drive_delay             Servomotor  use_drive_delay (false), drive_delay_tau      w_cmd delayed by tau before the drive's own 4 ms + 2 ms delays
   //                                     (1 ms)                                        (the nominal tau_mech, tau_el are ordinary parameters and can be fitted too)
   // structural_compliance   LoadBench   use_structural_compliance (false),            piston M_piston and load M_load coupled by k, d; LVDT reads
-  //                                     structural_compliance_k (2e6 N/m), _d         x + lvdt (x_l - x); needs M_load > 0 (J_load or M_lever)
+  //                                     structural_compliance_k (1e7 N/m), _d         x + lvdt (x_l - x); needs M_load > 0 (J_load or M_lever)
   //                                     (2e3 N.s/m), _lvdt (1)
   // torque_limit            Servomotor  torque_limit_fraction (1)                     current limit I_max*fraction (motor torque saturation below nominal)
   // accumulator_dynamics    Hydraulics  use_accumulator_dynamics (false),             Eq. 3.8: p_acc + p_atm = (p_acc0 + p_atm)(V_g0/V_g)^k,

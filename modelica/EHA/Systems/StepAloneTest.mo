@@ -1,14 +1,17 @@
 within EHA.Systems;
-model StepAloneTest "Closed test model (no inputs): 20 mm step at t = 0.05 s, actuator alone (thesis §4.2.2.1)"
+model StepAloneTest "Closed test model (no inputs): 20 mm step (-10 mm -> +10 mm) at t = 0.05 s, actuator alone (thesis §4.2.2.1)"
+  parameter Real x_init(unit = "m") = -0.01 "initial position and reference before the step: chosen so that the 20 mm step stays clear of the +-20 mm end stops";
+  parameter Real h_step(unit = "m") = 0.02 "step height (thesis §4.2.2)";
+  parameter Real t_step(unit = "s") = 0.05 "step time";
   output Real x(unit = "m") "LVDT position";
   output Real w(unit = "rad/s") "motor speed";
   output Real p_a(unit = "Pa") "chamber A pressure (gauge)";
   output Real p_b(unit = "Pa") "chamber B pressure (gauge)";
   output Real u_cmd(unit = "V") "speed command";
   output Real v(unit = "m/s") "piston velocity";
-  EHA.Systems.ClosedLoopAlone sys;
+  EHA.Systems.ClosedLoopAlone sys(loadBench(x_start = x_init));
 equation
-  sys.x_ref = if time >= 0.05 then 0.02 else 0;
+  sys.x_ref = if time >= t_step then x_init + h_step else x_init;
   sys.T_ext = 0;
   x = sys.x;
   w = sys.w;
