@@ -1,0 +1,82 @@
+"""The one error type for bad user input.
+
+Everything that a user can get wrong (a scenario YAML, a measured-data CSV, a unit,
+a signal spec) raises :class:`InputError`.  Its ``str()`` reads::
+
+    FILE:LINE: key 'KEY': message
+
+with the parts that are unknown left out, so a CLI can print it as it is and exit
+non-zero without showing a traceback.
+"""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["InputError", "suggest"]
+
+
+class InputError(Exception):
+    """Bad user input: names the file, line and key where known, and what was expected.
+
+    Parameters
+    ----------
+    message:
+        What is wrong and what was expected.
+    file:
+        The file the input came from (a path or a name), or None.
+    line:
+        1-based line number in ``file``, or None.
+    key:
+        The key / column / variable concerned (e.g. ``'master.step'``), or None.
+    """
+
+    def __init__(self, message: str, file: str | os.PathLike | None = None,
+                 line: int | None = None, key: str | None = None):
+        self.message = str(message)
+        self.file = None if file is None else os.fspath(file)
+        self.line = None if line is None else int(line)
+        self.key = None if key is None else str(key)
+        super().__init__(self.message)
+
+    def with_location(self, file=None, line=None, key=None) -> "InputError":
+        """A copy with the missing location parts filled in (known parts are kept)."""
+        return InputError(self.message,
+                          self.file if self.file is not None else file,
+                          self.line if self.line is not None else line,
+                          self.key if self.key is not None else key)
+
+    def __str__(self) -> str:
+        head = ""
+        if self.file is not None:
+            head = self.file
+            if self.line is not None:
+                head += f":{self.line}"
+            head += ": "
+        elif self.line is not None:
+            head = f"line {self.line}: "
+        if self.key is not None:
+            head += f"key '{self.key}': "
+        return head + self.message
+
+    def __repr__(self) -> str:
+        return (f"InputError({self.message!r}, file={self.file!r}, line={self.line!r}, "
+                f"key={self.key!r})")
+
+    def __reduce__(self):
+        return (InputError, (self.message, self.file, self.line, self.key))
+
+
+def suggest(word, choices) -> str:
+    """``" (did you mean 'x'?)"`` for the closest of ``choices`` (difflib), or ``""``."""
+    import difflib
+    choices = [str(c) for c in choices]
+    word = str(word)
+    close = difflib.get_close_matches(word, choices, n=1, cutoff=0.6)
+    if not close and len(word) >= 3:
+        close = [c for c in choices if c.lower().startswith(word.lower())][:1]
+    if not close:
+        lower = {c.lower(): c for c in choices}
+        close = [lower[w] for w in difflib.get_close_matches(word.lower(), list(lower), n=1,
+                                                            cutoff=0.6)]
+    return f" (did you mean '{close[0]}'?)" if close else ""

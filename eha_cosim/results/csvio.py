@@ -1,0 +1,246 @@
+"""The measured-data CSV format (design.md), read and written.
+
+Format::
+
+    time[s],x_ref[mm],x[mm],w[rpm],p_a[bar],p_b[bar],T_ext[N.m]
+    0.000,0,0.012,0,3.5,3.5,0
+    ...
+
+* one header row of channel names, each with an optional unit in brackets (SI when
+  absent); spaces around names and separators are ignored; ``,`` is the separator
+  (``;`` or a tab are accepted when the header has no comma);
+* lines starting with ``#`` before or between rows are comments (a writer may put
+  metadata there), blank lines are ignored;
+* a ``time`` column is required; time must be strictly increasing;
+* every field is a finite number; NaN, Inf, an empty field or text is an error naming
+  the column and the row (the file's line number);
+* the standard channels (``time, x_ref, x, v, u_cmd, w, i, p_a, p_b, p_acc, T_ext,
+  F_ex``) must carry units of their dimension (``x[s]`` is an error); pressures are gauge.
+
+Reading returns a :class:`~eha_cosim.results.result.Result` in SI units; the header units
+are kept in ``result.meta["header_units"]``.  Writing is atomic.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from ..errors import InputError, suggest
+from ..units import describe_dimension, parse_unit, dimension_of, to_unit
+from .atomic import atomic_open
+from .channels import (CHANNEL_DISPLAY_UNITS, CHANNEL_SI_UNITS, STANDARD_CHANNELS,
+                       channel_for_variable)
+from .result import Result, as_result
+
+__all__ = ["read_csv", "write_csv", "result_channels", "parse_header_field"]
+
+_HEADER_RE = re.compile(r"^\s*([^\[\]]*?)\s*(?:\[([^\[\]]*)\])?\s*$")
+_MAX_BYTES = 2_000_000_000
+
+
+def parse_header_field(field: str, file=None, column_index: int = 0) -> tuple[str, str | None]:
+    """``"x[mm]"`` -> ``("x", "mm")``; ``"x"`` -> ``("x", None)``."""
+    m = _HEADER_RE.match(field)
+    if not m:
+        raise InputError(f"column {column_index + 1}: cannot read header field {field.strip()!r} "
+                         f"(expected 'name' or 'name[unit]')", file, 1)
+    name, unit = m.group(1), m.group(2)
+    if name == "":
+        raise InputError(f"column {column_index + 1} has no name (header field "
+                         f"{field.strip()!r})", file, 1)
+    return name, (unit.strip() if unit is not None else None)
+
+
+def read_csv(path, required: Iterable[str] = (), *, time_column: str = "time") -> Result:
+    """Read a measured-data CSV into a :class:`Result` (SI units).
+
+    ``required`` lists the channels the caller needs; a missing one is an error naming
+    it.  Every error is an :class:`InputError` naming the file, the line (row) and the
+    column.
+    """
+    name = os.fspath(path)
+    try:
+        size = os.path.getsize(name)
+        if size > _MAX_BYTES:
+            raise InputError(f"file too large ({size} bytes)", name)
+        with open(name, "rb") as fh:
+            raw = fh.read()
+    except FileNotFoundError:
+        raise InputError("file not found", name) from None
+    except IsADirectoryError:
+        raise InputError("is a directory, expected a CSV file", name) from None
+    except OSError as e:
+        raise InputError(f"cannot read: {e.strerror or e}", name) from None
+    return parse_csv_text(raw, name, required, time_column=time_column)
+
+
+def parse_csv_text(raw, file=None, required: Iterable[str] = (), *,
+                   time_column: str = "time") -> Result:
+    """Like :func:`read_csv` on the file's content (bytes or str)."""
+    if isinstance(raw, bytes):
+        if b"\x00" in raw:
+            raise InputError("not a text file (contains NUL bytes)", file)
+        try:
+            text = raw.decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise InputError(f"not UTF-8 text (byte {e.start})", file) from None
+    else:
+        text = raw[1:] if raw.startswith("\ufeff") else raw
+    lines = text.splitlines()
+    # header: first line that is neither blank nor a comment
+    hdr_idx = None
+    for i, ln in enumerate(lines):
+        s = ln.strip()
+        if s and not s.startswith("#"):
+            hdr_idx = i
+            break
+    if hdr_idx is None:
+        raise InputError("empty file: expected a header row such as 'time[s],x[mm],...' and "
+                         "data rows", file, 1 if lines else None)
+    header = lines[hdr_idx]
+    hline = hdr_idx + 1
+    sep = "," if "," in header else ";" if ";" in header else "\t" if "\t" in header else ","
+    names, units, factors = [], {}, []
+    for j, fld in enumerate(header.split(sep)):
+        try:
+            nm, unit = parse_header_field(fld, file, j)
+        except InputError as e:
+            raise InputError(e.message, file, hline) from None
+        if nm in names:
+            raise InputError(f"duplicate column (also column {names.index(nm) + 1})",
+                             file, hline, nm)
+        factor = 1.0
+        if unit is not None and unit != "":
+            try:
+                factor, dim = parse_unit(unit)
+            except InputError as e:
+                raise InputError(f"column {j + 1}: {e.message}", file, hline, nm) from None
+            if nm in CHANNEL_SI_UNITS and dim != dimension_of(CHANNEL_SI_UNITS[nm]):
+                raise InputError(f"column {j + 1}: unit [{unit}] is "
+                                 f"{describe_dimension(dim)}, expected "
+                                 f"{describe_dimension(CHANNEL_SI_UNITS[nm])}", file, hline, nm)
+            units[nm] = unit
+        names.append(nm)
+        factors.append(factor)
+    if time_column not in names:
+        raise InputError(f"no '{time_column}' column{suggest(time_column, names)}; "
+                         f"columns: {', '.join(names)}", file, hline, time_column)
+    for r in required:
+        if r not in names:
+            raise InputError(f"missing required column{suggest(r, names)}; the file has: "
+                             f"{', '.join(names)}", file, hline, r)
+    ncol = len(names)
+    rows: list[list[float]] = []
+    row_lines: list[int] = []
+    for i in range(hdr_idx + 1, len(lines)):
+        s = lines[i].strip()
+        if not s or s.startswith("#"):
+            continue
+        fields = s.split(sep)
+        if len(fields) != ncol:
+            raise InputError(f"row has {len(fields)} fields, the header has {ncol} columns",
+                             file, i + 1)
+        vals = []
+        for j, f in enumerate(fields):
+            f = f.strip()
+            try:
+                v = float(f)
+            except ValueError:
+                what = "an empty field" if f == "" else f"{f[:30]!r}"
+                raise InputError(f"row at line {i + 1}: expected a number, got {what}",
+                                 file, i + 1, names[j]) from None
+            if not math.isfinite(v):
+                raise InputError(f"row at line {i + 1}: {'NaN' if v != v else 'infinite value'}"
+                                 f" (every value must be a finite number)", file, i + 1, names[j])
+            vals.append(v * factors[j])
+        rows.append(vals)
+        row_lines.append(i + 1)
+    if not rows:
+        raise InputError("no data rows after the header", file, hline)
+    data = np.array(rows, dtype=float)
+    if not np.all(np.isfinite(data)):
+        r, c = np.argwhere(~np.isfinite(data))[0]
+        raise InputError("value overflows after unit conversion", file, row_lines[r], names[c])
+    ti = names.index(time_column)
+    t = data[:, ti]
+    bad = np.nonzero(np.diff(t) <= 0)[0]
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise InputError(f"time is not strictly increasing: {t[k]:g} s at line {row_lines[k]} "
+                         f"after {t[k - 1]:g} s at line {row_lines[k - 1]}",
+                         file, row_lines[k], time_column)
+    signals = {nm: data[:, j] for j, nm in enumerate(names) if j != ti}
+    si_units = {}
+    for nm in signals:
+        if nm in units:
+            si_units[nm] = _si_text(units[nm])
+        elif nm in CHANNEL_SI_UNITS:
+            si_units[nm] = CHANNEL_SI_UNITS[nm]
+    return Result(t, signals, si_units, {"source": file, "header_units": units})
+
+
+def _si_text(unit: str) -> str:
+    from ..units import si_unit_of
+    return si_unit_of(parse_unit(unit)[1])
+
+
+def result_channels(result, channel_map: bool = True) -> dict[str, np.ndarray]:
+    """The result's signals renamed to standard channels where one exists (``LoadBench.x_lvdt``
+    -> ``x``), standard channels first in their standard order, the rest after."""
+    result = as_result(result)
+    out: dict[str, np.ndarray] = {}
+    taken = set()
+    if channel_map:
+        for ch in STANDARD_CHANNELS[1:]:
+            src = result.resolve(ch)
+            if src is not None:
+                out[ch] = result.signals[src]
+                taken.add(src)
+    for k, v in result.signals.items():
+        if k not in taken and k not in out:
+            out[k] = v
+    return out
+
+
+def write_csv(path, result, units: Mapping[str, str] | None = None, *,
+              rename: bool = True, comments: Iterable[str] = (), precision: int = 10) -> None:
+    """Write a result as a measured-data CSV, atomically.
+
+    ``result``: a :class:`Result` or a mapping with ``"time"``.  With ``rename`` the
+    FMU variables that are standard channels get the channel name (``LoadBench.x_lvdt`` ->
+    ``x``).  Units: ``units[name]`` if given, else the standard display unit of a channel
+    (mm, rpm, bar, ...), else SI without brackets.  ``comments`` are written as ``# ``
+    lines before the header.
+    """
+    result = as_result(result)
+    chans = result_channels(result, rename)
+    units = dict(units or {})
+    cols = [("time", result.time, units.get("time", "s"))]
+    for nm, v in chans.items():
+        if "," in nm or "[" in nm or "]" in nm or "\n" in nm:
+            raise InputError("a channel name may not contain ',', '[', ']' or a newline", key=nm)
+        u = units.get(nm, CHANNEL_DISPLAY_UNITS.get(nm))
+        cols.append((nm, v, u))
+    header = []
+    arrays = []
+    for nm, v, u in cols:
+        if u:
+            parse_unit(u)
+            header.append(f"{nm}[{u}]")
+            arrays.append(to_unit(np.asarray(v, float), u))
+        else:
+            header.append(nm)
+            arrays.append(np.asarray(v, float))
+    data = np.column_stack(arrays) if arrays else np.empty((0, 0))
+    fmt = f"%.{int(precision)}g"
+    with atomic_open(path, "w", newline="\n") as fh:
+        for c in comments:
+            for ln in str(c).splitlines() or [""]:
+                fh.write(f"# {ln}\n")
+        fh.write(",".join(header) + "\n")
+        np.savetxt(fh, data, fmt=fmt, delimiter=",")
