@@ -1,0 +1,615 @@
+"""Run one scenario: YAML -> master -> Result, checks, summary, files.
+
+    from eha_cosim.runner import run_scenario
+    out = run_scenario("scenarios/step_inertia.yaml")       # writes out/step_inertia/
+    out.status, out.complete, out.summary["checks"]
+
+What happens, in order:
+
+1. the scenario is loaded (:func:`eha_cosim.scenario.load_scenario`) unless a
+   :class:`~eha_cosim.scenario.Scenario` is given;
+2. its ``system`` is mapped onto the master's built-in systems: ``closed_loop`` /
+   ``open_loop`` (the component FMUs, from the scenario's ``fmus``, ``fmu_overrides`` or
+   the project's ``fmus/``), or with ``monolithic=True`` (or ``system:
+   monolithic:<Model>``) the one system FMU (``ClosedLoop.fmu`` / ``OpenLoop.fmu``)
+   addressed with the same ``FMU.var`` names through the master's name map;
+3. every name the scenario uses (parameters, inputs, record, check signals and
+   references) is checked against the modelDescriptions with
+   :func:`~eha_cosim.scenario.validate_variables` and the master's own causality and
+   connection checks; a bad name is an :class:`~eha_cosim.errors.InputError` at the
+   scenario's file, line and key;
+4. the master runs (:class:`~eha_cosim.master.CoSimulation`) with the scenario's
+   settings or the defaults below; input signals are evaluated on the whole time grid
+   at once (they are vectorised);
+5. the checks are evaluated (:func:`~eha_cosim.results.metrics.evaluate_check`), a set
+   of standard metrics is computed, and — with ``write_files`` — ``result.csv``,
+   ``result.mat``, the PNG plots and, last, ``summary.json`` are written atomically.
+
+A run that stops early (the master reports ``diverged`` or ``error``) is not an
+exception: the outcome holds the data up to that point, ``status`` says why, every check
+is marked ``incomplete`` (not passed, not acceptable), and the files are written with
+``"complete": false``.  Bad input (names, units, settings the master cannot honour) is an
+exception: :class:`InputError` (``MasterError`` derives from it).
+
+Defaults (when the scenario's ``master`` section does not say):
+
+* algorithm Gauss–Seidel;
+* macro step 1e-4 s (:data:`DEFAULT_STEP`);
+* the Controller stepped every ``round(Ts / step)`` macro steps (10 at 1e-4 s: its
+  1 kHz sampling; the FMU samples internally too, so any multiple that divides Ts is
+  exact) unless the algorithm varies the step;
+* input extrapolation 0 (hold).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from ..errors import InputError
+from ..results.channels import VARIABLE_UNITS, variables_for_channel
+from ..results.result import Result
+
+__all__ = ["RunOutcome", "run_scenario", "build_system", "DEFAULT_STEP", "DEFAULT_ALGORITHM",
+           "STANDARD_RECORD", "default_out_dir", "parse_assignment"]
+
+DEFAULT_STEP = 1e-4
+DEFAULT_ALGORITHM = "gauss-seidel"
+
+#: always recorded when the system has them (the measured-data channels and what the
+#: plots show); a scenario's ``record`` adds to these
+STANDARD_RECORD = (
+    "Controller.x_ref", "LoadBench.x_lvdt", "LoadBench.x", "LoadBench.v", "Controller.u_cmd",
+    "Servomotor.u_cmd", "Servomotor.w", "Servomotor.i", "Hydraulics.p_a", "Hydraulics.p_b",
+    "Hydraulics.p_acc", "LoadBench.T_ext", "LoadBench.F_ex",
+)
+
+#: the system FMU that runs a scenario of each co-simulation system "monolithically"
+MONOLITHIC_MODEL = {"closed_loop": "ClosedLoop", "open_loop": "OpenLoop"}
+
+_PLOT_FILES = ("position.png", "speed.png", "pressures.png", "bode.png")
+
+
+@dataclass
+class RunOutcome:
+    """What :func:`run_scenario` returns.
+
+    result:  :class:`~eha_cosim.results.Result` in SI, signals keyed by the scenario's
+             ``FMU.var`` names (the driven inputs included); ``result.meta`` has
+             ``complete``, ``status``, ``message``, ``failure``.
+    checks:  one dict per scenario check (:func:`evaluate_check`: value, limit, passed,
+             status ``pass``/``fail``/``known_miss``/``unexpected_pass``/``incomplete``, ok).
+    summary: what ``summary.json`` holds (also when no files are written).
+    status:  ``"ok"``, ``"diverged"`` or ``"error"`` (the master's verdict).
+    out_dir: the directory written, or None.
+    """
+    result: Result
+    checks: list[dict]
+    summary: dict
+    status: str
+    out_dir: Path | None = None
+    scenario: Any = None
+    cosim: Any = field(default=None, repr=False)
+
+    @property
+    def complete(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def ok(self) -> bool:
+        """Complete and every check acceptable (passed, or failed as a declared known miss)."""
+        return self.complete and all(c.get("ok") for c in self.checks)
+
+    @property
+    def failed_checks(self) -> list[dict]:
+        return [c for c in self.checks if not c.get("ok")]
+
+
+def default_out_dir(scenario) -> Path:
+    """``out/<scenario name>/`` below the current directory."""
+    return Path("out") / scenario.name
+
+
+# ---------------------------------------------------------------------------------------
+# the system
+
+
+def _system_classes():
+    from ..master.system import SystemDescription
+
+    class RunnerSystem(SystemDescription):
+        """A built-in system with a safe initialization order.
+
+        Work-around: the master's initialization pass copies each FMU's coupled inputs
+        from its sources' outputs in `instant_order()` and reads that FMU's outputs only
+        afterwards.  In the EHA loops no FMU has direct feedthrough on a coupled input,
+        so the instant order is the plain list order (Controller first) and the
+        Controller's `x_meas` was set from a LoadBench output not read yet (its value 0
+        instead of `LoadBench.x_start`); the Controller FMU takes its t = 0 sample with
+        that value and commands -10 V for the first milliseconds.  Without feedthrough
+        constraints any order is allowed, so the reverse Gauss-Seidel order is used
+        (LoadBench, Hydraulics, Servomotor, Controller): every source is read before the
+        FMU it feeds, except the Controller's command, which is sampled by the master
+        before the first step anyway.  When a coupled output does feed through, the
+        master's order is kept.
+        """
+
+        def instant_order(self):
+            order, loops = super().instant_order()
+            coupled_out = {(c.src_fmu, c.src_var) for c in self.connections}
+            constrained = any(
+                self.info(c.dst_fmu).feedthrough(o, [c.dst_var])
+                for c in self.connections if c.src_fmu != c.dst_fmu
+                for f, o in coupled_out if f == c.dst_fmu)
+            if constrained or loops or len(order) < 2:
+                return order, loops
+            return list(reversed(self.gauss_seidel_order())), loops
+
+    return RunnerSystem
+
+
+def _fmu_file(scenario, name: str, fmu_overrides: Mapping | None) -> Path:
+    if fmu_overrides and name in fmu_overrides:
+        return Path(fmu_overrides[name])
+    return Path(scenario.fmu_path(name))
+
+
+def build_system(scenario, *, monolithic: bool = False, fmu_overrides: Mapping | None = None):
+    """The master's :class:`SystemDescription` for ``scenario`` (validated).
+
+    ``closed_loop``/``open_loop``: the four/three component FMUs; ``monolithic=True`` or
+    ``system: monolithic:<Model>``: the one FMU ``<Model>.fmu`` (``ClosedLoop`` /
+    ``OpenLoop`` for the two loops) behind the master's name map.  A missing FMU file is
+    an :class:`InputError` that says how to build it."""
+    from ..master.system import (CLOSED_LOOP_CONNECTIONS, EHA_POWER_PORTS,
+                                 OPEN_LOOP_CONNECTIONS)
+    from ..master.system import monolithic as mono_system
+    system = scenario.system
+    model = None
+    if system.startswith("monolithic:"):
+        model = system.split(":", 1)[1]
+    elif monolithic:
+        model = MONOLITHIC_MODEL.get(system)
+        if model is None:
+            raise scenario.error("system", f"no monolithic system FMU for system '{system}'; "
+                                           f"expected one of: {', '.join(MONOLITHIC_MODEL)}")
+    if model is not None:
+        path = _fmu_file(scenario, model, fmu_overrides)
+        _need(scenario, model, path)
+        sysd = mono_system(path)
+    else:
+        if system == "closed_loop":
+            names, conns = ("Controller", "Servomotor", "Hydraulics", "LoadBench"), CLOSED_LOOP_CONNECTIONS
+        elif system == "open_loop":
+            names, conns = ("Servomotor", "Hydraulics", "LoadBench"), OPEN_LOOP_CONNECTIONS
+        else:  # pragma: no cover - load_scenario only admits the systems above
+            raise scenario.error("system", f"unknown system '{system}'")
+        fmus = {}
+        for n in names:
+            fmus[n] = _fmu_file(scenario, n, fmu_overrides)
+            _need(scenario, n, fmus[n])
+        extra = set(scenario.fmus) - set(names)
+        if extra:
+            n = sorted(extra)[0]
+            raise scenario.error(f"fmus.{n}", f"system '{system}' has no FMU '{n}'; its FMUs: "
+                                              f"{', '.join(names)}")
+        sysd = _system_classes()(fmus, conns, name=system, power_ports=EHA_POWER_PORTS)
+    try:
+        sysd.validate()
+    except InputError as e:
+        raise scenario.error("system", f"system '{system}': {e.message}") from None
+    return sysd
+
+
+def _need(scenario, name: str, path: Path) -> None:
+    if not Path(path).is_file():
+        hint = " (build the FMUs with 'eha-cosim build')" if name not in scenario.fmus else ""
+        key = f"fmus.{name}" if name in scenario.fmus else "system"
+        raise scenario.error(key, f"FMU '{name}': file not found: {path}{hint}")
+
+
+def _component_variables(sysd):
+    """({scenario FMU name: {variable names}}, {FMU: {variable: causality}}) as the scenario
+    sees the system (through the name map for a monolithic FMU)."""
+    if not sysd.monolithic:
+        variables, causality = {}, {}
+        for f in sysd.fmus:
+            info = sysd.info(f)
+            variables[f] = set(info.variables)
+            causality[f] = {n: v.causality for n, v in info.variables.items()}
+        return variables, causality
+    only = next(iter(sysd.fmus))
+    info = sysd.info(only)
+    variables, causality = {}, {}
+    for ext, target in sysd.name_map.items():
+        if ext.endswith("."):
+            comp = ext[:-1]
+            prefix = target[len(only) + 1:]
+            names = {n[len(prefix):] for n in info.variables if n.startswith(prefix)}
+            variables.setdefault(comp, set()).update(names)
+            causality.setdefault(comp, {}).update(
+                {n[len(prefix):]: v.causality for n, v in info.variables.items()
+                 if n.startswith(prefix)})
+    for ext, target in sysd.name_map.items():
+        if not ext.endswith("."):
+            comp, var = ext.split(".", 1)
+            mv = info.variables.get(target[len(only) + 1:])
+            if mv is not None:
+                variables.setdefault(comp, set()).add(var)
+                causality.setdefault(comp, {})[var] = mv.causality
+    return variables, causality
+
+
+def _exists(sysd, name: str) -> bool:
+    try:
+        f, v = sysd.resolve(name)
+    except InputError:
+        return False
+    return v in sysd.info(f).variables
+
+
+def _signal_variable(sysd, name: str) -> str | None:
+    """A check's signal or reference as a recordable ``FMU.var`` (channel names map to
+    the first of their variables the system has), or None."""
+    if "." in name:
+        return name if _exists(sysd, name) else None
+    for v in variables_for_channel(name):
+        if _exists(sysd, v):
+            return v
+    return None
+
+
+def _validate(scenario, sysd, param_overrides: Mapping) -> list[str]:
+    """Check every name against the FMUs; return the record list."""
+    from ..scenario import validate_variables
+    variables, causality = _component_variables(sysd)
+    validate_variables(scenario, variables, causality)
+
+    def master_check(key, name, role):
+        try:
+            sysd.check_name(name, role)
+        except InputError as e:
+            raise scenario.error(key, e.message) from None
+
+    for n in scenario.parameters:
+        master_check(f"parameters.{n}", n, "parameter")
+    for n in scenario.inputs:
+        master_check(f"inputs.{n}", n, "input")
+    for n in scenario.record:
+        master_check(f"record.{n}", n, "record")
+    for n in param_overrides:
+        comp, _, var = n.partition(".")
+        if comp not in variables or var not in variables[comp]:
+            from ..errors import suggest
+            known = [f"{c}.{v}" for c in variables for v in variables[c]]
+            raise InputError(f"no such parameter in system '{sysd.name}'{suggest(n, known)}",
+                             key=n)
+        try:
+            sysd.check_name(n, "parameter")
+        except InputError as e:
+            raise InputError(e.message, key=n) from None
+    record = list(scenario.inputs)
+    for n in scenario.record:
+        if n not in record:
+            record.append(n)
+    for chk in scenario.checks:
+        names = [("signal", chk.signal)]
+        if isinstance(chk.options.get("reference"), str):
+            names.append(("reference", chk.options["reference"]))
+        for what, n in names:
+            v = _signal_variable(sysd, n)
+            if v is None:
+                raise chk.error(f"{what} '{n}': the system '{sysd.name}' has no such variable "
+                                f"(expected 'FMU.var' or a channel name such as 'x', 'p_a')")
+            if v not in record:
+                record.append(v)
+    for n in STANDARD_RECORD:
+        if n == "Servomotor.u_cmd" and _exists(sysd, "Controller.u_cmd"):
+            continue  # the same value as Controller.u_cmd in the closed loop
+        if n not in record and _exists(sysd, n):
+            record.append(n)
+    return record
+
+
+# ---------------------------------------------------------------------------------------
+# parameters and master settings
+
+
+def parse_assignment(text: str) -> tuple[str, Any]:
+    """``"LoadBench.J_load=0.32 kg.m2"`` -> ``("LoadBench.J_load", 0.32)`` (SI; the
+    dimension is checked where the variable's unit is known; ``true``/``false`` are
+    booleans, a plain integer stays an integer)."""
+    from ..units import parse_quantity
+    if "=" not in text:
+        raise InputError(f"expected FMU.var=VALUE, got {text!r}", key="--set")
+    name, value = (s.strip() for s in text.split("=", 1))
+    if "." not in name or not value:
+        raise InputError(f"expected FMU.var=VALUE, got {text!r}", key="--set")
+    low = value.lower()
+    if low in ("true", "false"):
+        return name, low == "true"
+    try:
+        return name, int(value)
+    except ValueError:
+        pass
+    return name, parse_quantity(value, VARIABLE_UNITS.get(name), key=name)
+
+
+def _convert_overrides(parameters: Mapping | None) -> dict:
+    from ..units import parse_quantity
+    out = {}
+    for k, v in (parameters or {}).items():
+        if isinstance(v, str):
+            low = v.strip().lower()
+            v = (low == "true") if low in ("true", "false") else \
+                parse_quantity(v, VARIABLE_UNITS.get(k), key=k)
+        out[str(k)] = v
+    return out
+
+
+def _controller_period(sysd, params: Mapping) -> float | None:
+    if "Controller.Ts" in params:
+        return float(params["Controller.Ts"])
+    if "Controller" not in sysd.fmus:
+        return None
+    mv = sysd.info("Controller").variables.get("Ts")
+    try:
+        return float(mv.start) if mv is not None and mv.start is not None else None
+    except (TypeError, ValueError):
+        return None
+
+
+def master_settings(scenario, sysd, params: Mapping) -> dict:
+    """The settings the master gets (defaults filled in), as plain data."""
+    m = scenario.master
+    step = float(m.step) if m.step is not None else DEFAULT_STEP
+    algo = m.algorithm or DEFAULT_ALGORITHM
+    notes = []
+    multiples = dict(m.step_multiples)
+    if sysd.monolithic:
+        if multiples:
+            notes.append(f"step_multiples {multiples} ignored: one monolithic FMU")
+        multiples = {}
+    elif not multiples and "Controller" in sysd.fmus and not (algo == "iterative" and m.adaptive):
+        ts = _controller_period(sysd, params)
+        if ts and ts > step:
+            k = ts / step
+            if abs(k - round(k)) < 1e-9 * k:
+                multiples = {"Controller": int(round(k))}
+    for f in multiples:
+        if f not in sysd.fmus:
+            raise scenario.error(f"master.step_multiples.{f}",
+                                 f"system '{sysd.name}' has no FMU '{f}' (FMUs: {', '.join(sysd.fmus)})")
+    options = {}
+    if algo == "iterative":
+        options = {"tolerance": m.tolerance, "max_iterations": m.max_iterations,
+                   "adaptive": m.adaptive, "h_min": m.step_min, "h_max": m.step_max}
+    return {"algorithm": algo, "step": step, "step_multiples": multiples,
+            "extrapolation": int(m.extrapolation), "algorithm_options": options,
+            "defaults_used": [k for k in ("algorithm", "step", "step_multiples")
+                              if scenario.lines.get(f"master.{k}") is None],
+            "notes": notes}
+
+
+# ---------------------------------------------------------------------------------------
+# metrics for the summary
+
+
+def standard_metrics(scenario, result: Result) -> dict:
+    """Metrics worth seeing for every run of this kind of scenario (None where they
+    cannot be computed): step metrics for a position step, speeds and pressures, the
+    frequency response for a chirp."""
+    from ..results.metrics import MetricError, compute_metric
+    from ..scenario.signals import Chirp, Step
+    out: dict[str, Any] = {}
+
+    def put(key, metric, **spec):
+        try:
+            out[key] = float(compute_metric(metric, result, spec))
+        except (MetricError, InputError, ValueError, FloatingPointError):
+            out[key] = None
+
+    if result.time.size < 3:
+        return out
+    x = "x" if "x" in result else None
+    ref = scenario.inputs.get("Controller.x_ref")
+    if x and isinstance(ref, Step):
+        put("rise_time_10_90 [s]", "rise_time", signal=x, band=(0.1, 0.9))
+        put("rise_time_5_95 [s]", "rise_time", signal=x, band=(0.05, 0.95))
+        put("settling_time_1pct [s]", "settling_time", signal=x, band=0.01)
+        put("overshoot [1]", "overshoot", signal=x)
+        put("undershoot [1]", "undershoot", signal=x)
+        put("steady_state_error [m]", "steady_state_error", signal=x)
+    if "v" in result:
+        put("peak_speed [m/s]", "peak_speed", signal="v")
+    for ch in ("p_a", "p_b"):
+        if ch in result:
+            put(f"max_{ch} [Pa]", "max", signal=ch)
+    if "w" in result:
+        put("abs_max_w [rad/s]", "abs_max", signal="w")
+    for var, sig in scenario.inputs.items():
+        if isinstance(sig, Chirp):
+            y = _bode_output(var, result)
+            if y is not None:
+                put("bandwidth_3db [Hz]", "bandwidth_3db", signal=y, reference=var)
+                put("phase_90_frequency [Hz]", "phase_90_frequency", signal=y, reference=var)
+            break
+    return out
+
+
+def _bode_output(chirp_input: str, result: Result) -> str | None:
+    """The response that belongs to a chirp input: position for a position reference or
+    a load torque, motor speed for a speed command."""
+    prefs = {"Controller.x_ref": ("x", "LoadBench.x"), "LoadBench.T_ext": ("x", "LoadBench.x"),
+             "Servomotor.u_cmd": ("w", "x")}.get(chirp_input, ("x", "LoadBench.x", "w"))
+    for p in prefs:
+        r = result.resolve(p)
+        if r is not None:
+            return r
+    return None
+
+
+# ---------------------------------------------------------------------------------------
+# the run
+
+
+def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None = None,
+                 fmu_overrides: Mapping | None = None, monolithic: bool = False,
+                 progress: Callable[[float, float], None] | None = None,
+                 write_files: bool = True, plots: bool = True) -> RunOutcome:
+    """Run a scenario (a path or a :class:`~eha_cosim.scenario.Scenario`).
+
+    out_dir:       where the files go (default ``out/<scenario name>/`` below the
+                   current directory); ignored with ``write_files=False``.
+    parameters:    overrides ``{"FMU.var": value}`` on top of the scenario's parameters
+                   (SI numbers, booleans, or text with a unit: ``"0.32 kg.m2"``).
+    fmu_overrides: ``{FMU name: path}`` on top of the scenario's ``fmus``
+                   (``{"ClosedLoop": ...}`` for the monolithic FMU).
+    monolithic:    run the scenario on the system FMU (ClosedLoop/OpenLoop) instead of
+                   the co-simulation; same names.
+    progress:      ``progress(t, t_end)``, called now and then during the run.
+    plots:         write the PNG plots (with ``write_files``).
+
+    Returns a :class:`RunOutcome`.  Raises :class:`InputError` for bad input.
+    """
+    from ..master import CoSimulation, make_algorithm
+    from ..results.metrics import evaluate_check
+    from ..scenario import Scenario, load_scenario
+    wall0 = _time.perf_counter()
+    if isinstance(scenario_or_path, Scenario):
+        scenario = scenario_or_path
+    else:
+        scenario = load_scenario(scenario_or_path)
+    overrides = _convert_overrides(parameters)
+    sysd = build_system(scenario, monolithic=monolithic, fmu_overrides=fmu_overrides)
+    record = _validate(scenario, sysd, overrides)
+    params = dict(scenario.parameters)
+    params.update(overrides)
+    settings = master_settings(scenario, sysd, params)
+    opts = settings["algorithm_options"]
+    algorithm = make_algorithm(settings["algorithm"],
+                               **({k: v for k, v in opts.items() if v is not None}))
+    try:
+        sim = CoSimulation(sysd, algorithm, step=settings["step"], stop_time=scenario.stop_time,
+                           start_time=scenario.start_time, parameters=params,
+                           inputs=dict(scenario.inputs), record=record,
+                           step_multiples=settings["step_multiples"],
+                           extrapolation=settings["extrapolation"], progress=progress)
+    except InputError as e:
+        key = "master" if scenario.lines.get("master") is not None else None
+        raise e.with_location(None if scenario.path is None else str(scenario.path),
+                              scenario.lines.get(key) if key else None, key) from None
+    res = sim.run()
+    complete = res.status == "ok"
+    units = {}
+    for name in res.data:
+        try:
+            f, v = sysd.resolve(name)
+            units[name] = sysd.info(f).unit(v) or VARIABLE_UNITS.get(name, "")
+        except InputError:
+            units[name] = VARIABLE_UNITS.get(name, "")
+    meta = {"complete": complete, "status": res.status, "scenario": scenario.name}
+    if not complete:
+        meta["message"] = res.message
+        meta["failure"] = res.failure
+    result = Result(res.time, dict(res.data), units, meta)
+
+    checks = [evaluate_check(c, result) for c in scenario.checks]
+    if not complete:
+        for c in checks:
+            c["passed"] = False
+            c["ok"] = False
+            c["status"] = "incomplete"
+            c["message"] = f"run incomplete ({res.status}): {res.message}"
+    metrics = standard_metrics(scenario, result)
+    pres = {}
+    for port, arr in res.power_residual.items():
+        a = np.asarray(arr, float)
+        pres[port] = float(np.max(np.abs(a))) if a.size and np.all(np.isfinite(a)) else None
+    summary = {
+        "scenario": scenario.name,
+        "about": scenario.about,
+        "scenario_file": None if scenario.path is None else str(scenario.path),
+        "status": res.status,
+        "complete": complete,
+        "message": res.message or None,
+        "failure": res.failure,
+        "t_end": float(res.time[-1]) if res.time.size else None,
+        "stop_time": scenario.stop_time,
+        "metrics": metrics,
+        "checks": checks,
+        "checks_passed": sum(1 for c in checks if c.get("passed")),
+        "checks_ok": bool(complete and all(c.get("ok") for c in checks)),
+        "wall_time": None,
+        "master_wall_time": res.wall_time,
+        "real_time_factor": res.real_time_factor if complete else None,
+        "settings": {
+            "system": sysd.name,
+            "monolithic": bool(sysd.monolithic),
+            "fmus": {f: str(p) for f, p in sysd.fmus.items()},
+            "algorithm": res.algorithm,
+            "step": settings["step"],
+            "step_multiples": settings["step_multiples"],
+            "extrapolation": settings["extrapolation"],
+            "algorithm_options": opts,
+            "defaults_used": settings["defaults_used"],
+            "notes": settings["notes"],
+            "start_time": scenario.start_time,
+            "stop_time": scenario.stop_time,
+            "parameters": params,
+            "parameter_overrides": overrides,
+            "inputs": {k: s.describe() for k, s in scenario.inputs.items()},
+            "record": record,
+            "compiled_kernel": bool(res.stats.get("kernel")),
+        },
+        "power_residual_max_abs [W]": pres,
+        "stats": {k: v for k, v in res.stats.items() if not isinstance(v, np.ndarray)},
+    }
+    written = None
+    if write_files:
+        written = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
+        summary["wall_time"] = _time.perf_counter() - wall0
+        summary = _write_files(written, result, scenario, checks, summary, plots)
+    summary["wall_time"] = _time.perf_counter() - wall0
+    return RunOutcome(result=result, checks=checks, summary=summary, status=res.status,
+                      out_dir=written, scenario=scenario, cosim=res)
+
+
+def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bool) -> dict:
+    """result.csv, result.mat, plots, then summary.json (last: its ``complete`` vouches
+    for the set).  A stale summary.json is removed first, stale plots afterwards."""
+    from ..results.files import write_plots, write_result_files
+    from ..scenario.signals import Chirp
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        os.unlink(out / "summary.json")
+    except FileNotFoundError:
+        pass
+    pngs = []
+    if plots and result.time.size >= 2:
+        chirp_in = next((v for v, s in scenario.inputs.items() if isinstance(s, Chirp)), None)
+        chirp_out = _bode_output(chirp_in, result) if chirp_in else None
+        marks = {}
+        m = summary.get("metrics", {})
+        if m.get("bandwidth_3db [Hz]"):
+            marks[f"-3 dB {m['bandwidth_3db [Hz]']:.2f} Hz"] = m["bandwidth_3db [Hz]"]
+        if m.get("phase_90_frequency [Hz]"):
+            marks[f"-90° {m['phase_90_frequency [Hz]']:.2f} Hz"] = m["phase_90_frequency [Hz]"]
+        title = scenario.name + ("" if result.complete else " (INCOMPLETE)")
+        pngs = [p.name for p in write_plots(result, out, title=title, chirp_input=chirp_in,
+                                            chirp_output=chirp_out, marks=marks or None)]
+    for name in _PLOT_FILES:
+        if name not in pngs:
+            try:
+                os.unlink(out / name)
+            except FileNotFoundError:
+                pass
+    extra = {k: v for k, v in summary.items() if k not in ("checks",)}
+    extra["files"] = ["result.csv", "result.mat", *pngs, "summary.json"]
+    return write_result_files(out, result, scenario, checks, extra_summary=extra, plots=False)
