@@ -104,7 +104,9 @@ def variables(cm):
     for i, v in enumerate(cm.inputs):
         add(v.name, "INPUT", i, "input", "continuous", v.unit, v.description, v.start)
     for i, v in enumerate(cm.states):
-        if v.start_depends_on_parameters:
+        if v.name in cm.top_outputs:  # a state that is also a declared output
+            add(v.name, "STATE", i, "output", "continuous", v.unit, v.description, None, "calculated")
+        elif v.start_depends_on_parameters:
             add(v.name, "STATE", i, "local", "continuous", v.unit, v.description, None, "calculated")
         else:
             add(v.name, "STATE", i, "local", "continuous", v.unit, v.description, v.start, "exact")

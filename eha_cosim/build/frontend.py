@@ -187,6 +187,12 @@ def flatten(sources, class_name):
     """Flatten one class with pymoca; errors name the class and, where found, its file."""
     if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", class_name or ""):
         raise BuildError(f"not a Modelica class name: {class_name!r}")
+    node = sources.tree
+    for part in class_name.split("."):
+        node = node.classes.get(part) if hasattr(node, "classes") else None
+        if node is None:
+            known = ", ".join(sorted(sources.tree.classes)) or "none"
+            raise BuildError(f"unknown class {class_name} (no '{part}'; top-level classes loaded: {known})")
     try:
         flat = pymoca.tree.flatten(copy.deepcopy(sources.tree), A.ComponentRef.from_string(class_name))
     except pymoca.tree.NameLookupError as e:
@@ -377,7 +383,10 @@ class _Rewriter:
             eq.right = self.expr(eq.right, in_when)
             return [eq]
         if isinstance(eq, A.IfEquation):
-            eq.conditions = [self.expr(c, in_when) for c in eq.conditions]
+            # pymoca's flattener leaves some conditions as bare names or Python bools
+            eq.conditions = [self.expr(A.ComponentRef(name=c) if isinstance(c, str) else
+                                       A.Primary(value=c) if isinstance(c, bool) else c, in_when)
+                             for c in eq.conditions]
             eq.blocks = [[e2 for e in b for e2 in self.equation(e, in_when)] for b in eq.blocks]
             # structural condition: keep only the selected branch
             conds = [_primary_value(c) if isinstance(c, A.Primary) else None for c in eq.conditions]
@@ -429,6 +438,37 @@ def rewrite(flat, class_name, sources=None):
         else:
             new_equations.extend(rw.equation(eq))
     cls.equations = new_equations
+    # a structural if-equation may have removed the only der() of a variable: it is no
+    # longer a state (pymoca marks states while flattening, before our rewrite)
+    differentiated = set()
+
+    def find_der(node):
+        if isinstance(node, A.Expression):
+            if _op_name(node.operator) == "der" and node.operands and isinstance(node.operands[0], A.ComponentRef):
+                differentiated.add(node.operands[0].name)
+            for o in node.operands:
+                find_der(o)
+        elif isinstance(node, A.IfExpression):
+            for o in node.conditions + node.expressions:
+                find_der(o)
+
+    def walk_eq(eq):
+        if isinstance(eq, A.Equation):
+            find_der(eq.left)
+            find_der(eq.right)
+        elif isinstance(eq, A.IfEquation):
+            for b in eq.blocks:
+                for e in b:
+                    walk_eq(e)
+        elif isinstance(eq, A.ForEquation):
+            for e in eq.equations:
+                walk_eq(e)
+
+    for eq in new_equations:
+        walk_eq(eq)
+    for sym in cls.symbols.values():
+        if "state" in sym.prefixes and sym.name not in differentiated:
+            sym.prefixes = [p for p in sym.prefixes if p != "state"]
     if cls.initial_equations:
         raise BuildError(f"{class_name}: initial equations are not supported; use start and fixed")
     if clocks:
@@ -451,6 +491,12 @@ def rewrite(flat, class_name, sources=None):
     for name in rw.structural:
         # structural parameters are now constants folded into the equations
         cls.symbols.pop(name, None)
+    # table data is folded into the expressions: drop the array parameters (pymoca's
+    # generator mishandles 2-D array parameters with 'each' modifiers anyway)
+    for name in rw.table_refs - rw.other_refs:
+        cls.symbols.pop(name, None)
+    for name in NATIVE_TABLE_FUNCTIONS:  # replaced by expressions, not generated
+        flat.classes.pop(name, None)
     f, line = (None, None)
     if sources is not None:
         f, line = find_class_line(sources.files, class_name)

@@ -19,6 +19,7 @@ model LoadBench "Piston + rod, friction, end stops, lever with inertia, external
   parameter Real x_stop(unit = "m") = 0.02 "end stops at +-20 mm (stroke, Table 2)";
   parameter Real k_stop(unit = "N/m") = 1e8 "end-stop stiffness: chosen, stiffer than the oil column (5e7 N/m)";
   parameter Real d_stop(unit = "N.s/m") = 2e4 "end-stop damping: chosen (well damped for the piston alone, light with the inertia)";
+  parameter Real d_stop_x(unit = "m") = 1e-5 "end-stop penetration over which the damping grows in: chosen, continuous contact force (Hunt-Crossley-like)";
   parameter Real x_start(unit = "m") = 0 "initial piston position: chosen, mid stroke";
   // --- effect friction_asymmetric: direction-dependent Coulomb + Stribeck friction ---
   //   F_b    = F_bk (rev + (fwd - rev) s),  s = (1 + tanh(v/v_s))/2
@@ -54,8 +55,11 @@ equation
   F_b = F_bk*(friction_asymmetric_rev + (friction_asymmetric_fwd - friction_asymmetric_rev)*0.5*(1 + tanh(v/v_s)));
   F_fric = K_vp*v + F_b*(friction_asymmetric_coulomb + (1 - friction_asymmetric_coulomb)*exp(-(v/friction_asymmetric_v_stribeck)^2))*tanh(v/v_s);
   // end stops, one-sided (never pull)
-  F_stop = noEvent(if x > x_stop then max(k_stop*(x - x_stop) + d_stop*v, 0)
-                   else if x < -x_stop then min(k_stop*(x + x_stop) + d_stop*v, 0)
+  // the damping grows in over the first d_stop_x of penetration so that the force is
+  // continuous at contact (a jump of d_stop*v there would be an impulse-like kink that
+  // an adaptive solver can only resolve by chance)
+  F_stop = noEvent(if x > x_stop then max(k_stop*(x - x_stop) + d_stop*v*min((x - x_stop)/d_stop_x, 1), 0)
+                   else if x < -x_stop then min(k_stop*(x + x_stop) + d_stop*v*min((-x - x_stop)/d_stop_x, 1), 0)
                    else 0);
   der(x) = v;
   if use_structural_compliance then

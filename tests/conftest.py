@@ -1,0 +1,24 @@
+"""Shared fixtures: the FMUs built from modelica/ by the project's own .mos script."""
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+FMU_DIR = ROOT / "fmus"
+COMPONENTS = ["Controller", "Servomotor", "Hydraulics", "LoadBench"]
+SYSTEMS = ["ClosedLoop", "OpenLoop"]
+
+
+@pytest.fixture(scope="session")
+def fmu_dir():
+    """Build (or confirm up to date) every FMU of modelica/build_fmus.mos into fmus/."""
+    from eha_cosim.build.mos import run_script
+    run_script(ROOT / "modelica" / "build_fmus.mos", log=lambda *_: None)
+    return FMU_DIR
+
+
+@pytest.fixture(scope="session")
+def eha_sources():
+    from eha_cosim.build import frontend
+    return frontend.load([ROOT / "modelica" / "EHA" / "package.mo"])
