@@ -1,0 +1,140 @@
+"""pytest items for the checks of scenario YAML files: one item per check.
+
+A test module opts in with two lines (``tests/test_scenarios.py`` does)::
+
+    from eha_cosim.runner.collect import ScenarioChecks
+    pytest_plugins = ["eha_cosim.runner.pytest_plugin"]
+    scenario_checks = ScenarioChecks("scenarios")     # files or directories
+
+(``ScenarioChecks`` lives apart from this module so that importing it does not import
+the plugin before pytest registers it.)
+
+and every check of every scenario becomes an item ``<scenario>::<check name>``
+(node id ``tests/test_scenarios.py::step_inertia::rise_time-x``, so
+``pytest tests/test_scenarios.py::step_inertia`` runs one scenario and ``-k`` works on
+both names).  Each scenario runs once per session, on its first item (no files written);
+its items share the run.
+
+Outcomes: a passing check passes; a failing check fails with its value, limit and
+source; a check with ``known_miss`` is a strict xfail (it must fail — a known miss that
+passes fails the session as XPASS(strict)); a run that stops early (diverged, FMU error)
+fails every item of the scenario, known misses included; a scenario that cannot be
+loaded is a collection error naming file, line and key.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from .collect import ScenarioChecks
+
+__all__ = ["ScenarioChecks", "ScenarioCollector", "CheckItem", "CheckFailed", "RunIncomplete",
+           "scenario_run"]
+
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+_RUNS: dict = {}
+_BUILT: list = []
+
+
+class CheckFailed(AssertionError):
+    """A check's value is outside its limits (the failure a known_miss expects)."""
+
+
+class RunIncomplete(Exception):
+    """The scenario's run stopped early: no check can be trusted."""
+
+
+def _ensure_fmus():
+    """Build (or confirm up to date) the project's FMUs once per session, like the
+    ``fmu_dir`` fixture of tests/conftest.py."""
+    if not _BUILT:
+        from ..build.mos import run_script
+        run_script(PROJECT_ROOT / "modelica" / "build_fmus.mos", log=lambda *_: None)
+        _BUILT.append(True)
+
+
+def scenario_run(path: Path, build: bool = True):
+    """The session's (cached) :class:`~eha_cosim.runner.RunOutcome` of a scenario file."""
+    key = Path(path).resolve()
+    if key not in _RUNS:
+        from .core import run_scenario
+        if build:
+            _ensure_fmus()
+        try:
+            _RUNS[key] = run_scenario(path, write_files=False)
+        except Exception as e:  # the error is the outcome of every item of the scenario
+            _RUNS[key] = e
+    out = _RUNS[key]
+    if isinstance(out, Exception):
+        raise out
+    return out
+
+
+class ScenarioCollector(pytest.Collector):
+    """One scenario file: its checks are the children."""
+
+    def __init__(self, *, scenario, path_: Path, build: bool, **kw):
+        super().__init__(**kw)
+        self.scenario = scenario
+        self.scenario_path = path_
+        self.build = build
+
+    def collect(self):
+        for chk in self.scenario.checks:
+            item = CheckItem.from_parent(self, name=chk.name, check=chk)
+            if chk.known_miss:
+                item.add_marker(pytest.mark.xfail(reason=f"known miss: {chk.known_miss}",
+                                                  raises=CheckFailed, strict=True))
+            yield item
+
+    def reportinfo(self):
+        return self.scenario_path, None, self.scenario.name
+
+
+class CheckItem(pytest.Item):
+    def __init__(self, *, check, **kw):
+        super().__init__(**kw)
+        self.check = check
+        self.user_properties.append(("source", check.source or ""))
+
+    def runtest(self):
+        parent: ScenarioCollector = self.parent
+        out = scenario_run(parent.scenario_path, parent.build)
+        if not out.complete:
+            raise RunIncomplete(f"scenario '{out.scenario.name}' run {out.status}: "
+                                f"{out.summary.get('message')}")
+        c = next(c for c in out.checks if c["name"] == self.check.name)
+        if not c["passed"]:
+            from .cli import _limit_text, _value_unit, format_value
+            unit = _value_unit(c["metric"], c["signal"], self.check.options)
+            msg = (f"{c['metric']} of {c['signal']} = {format_value(c.get('value'), unit)}, "
+                   f"expected {_limit_text(c, unit)}")
+            if c.get("source"):
+                msg += f" ({c['source']})"
+            if c.get("message"):
+                msg += f": {c['message']}"
+            raise CheckFailed(msg)
+
+    def repr_failure(self, excinfo, style=None):
+        if isinstance(excinfo.value, (CheckFailed, RunIncomplete)):
+            return str(excinfo.value)
+        return super().repr_failure(excinfo, style)
+
+    def reportinfo(self):
+        line = (self.check.line - 1) if self.check.line else None
+        return self.parent.scenario_path, line, f"{self.parent.name}::{self.name}"
+
+
+def pytest_pycollect_makeitem(collector, name, obj):
+    """A module-level :class:`ScenarioChecks` becomes one collector per scenario file."""
+    if isinstance(obj, type) or not getattr(obj, "_eha_scenario_checks", False):
+        return None
+    from ..scenario import load_scenario
+    out = []
+    for path in obj.files():
+        sc = load_scenario(path)   # an InputError here is a collection error at file:line
+        out.append(ScenarioCollector.from_parent(collector, name=sc.name, scenario=sc,
+                                                 path_=path, build=obj.build))
+    return out
