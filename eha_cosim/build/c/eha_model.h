@@ -40,6 +40,56 @@
  *  - x0, z0 come from eha_init at exitInitializationMode unless the importer set a state
  *    (EHA_KIND_STATE) or discrete variable in instantiated/initialization mode.
  */
+/*
+ * ---- Additions by the wrapper (fmi2_wrapper.c, solver.c/.h); everything above is unchanged.
+ *
+ * Build: compile the three sources together, e.g.
+ *   gcc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -I<fmpy>/c-code -I<dir>
+ *       fmi2_wrapper.c solver.c model_funcs.c -o <id>.so -lm
+ *   (solver.h and eha_model.h must be next to them; put all of them in sources/).
+ *   All seven functions above must exist even when NX, NZ or ND is 0.
+ *
+ * Optional macro in model_data.h:
+ *   #define EHA_ODE_TIME_DEPENDENT 0|1   (default 1) 0 = eha_ode does not depend on t
+ *   explicitly; with ND == 0 the solver then skips its df/dt forward difference (one
+ *   eha_ode call per step saved). With ND > 0 df/dt is always estimated (d depends on t).
+ * eha_solver_start: entries that are missing (shorter array) or <= 0 fall back to the
+ *   defaults 1e-6, 1e-6, 1e-3.
+ *
+ * Semantics chosen where the contract leaves room:
+ *  - delays: linear interpolation in the history of (t, e) recorded after every accepted
+ *    solver step (at stop points for NX == 0). Jumps of e (sample updates of z, inputs set
+ *    at a communication point) are stored as two samples with the same time stamp, so
+ *    d jumps exactly tau later; the solver then ends a step exactly at t_jump + tau.
+ *    Internal steps are limited to min(tau_i > 0). tau_i == 0 is allowed with a warning
+ *    (d lags e by one solver step); tau_i < 0 or NaN is an error at exitInitializationMode.
+ *    The history holds at most 8192 samples (EHA_HIST_CAP): regular samples closer than
+ *    max(tau)/4096 replace each other, samples older than max(tau) are dropped.
+ *    Start: d(t0) solves d = e(t0, x0, u, p, z, d) by ND+1 fixed-point sweeps (exact for
+ *    acyclic delay chains); the history starts with e(t0) after the start-time sample.
+ *  - sample instants: t_k = clk[0] + k*clk[1] for k >= 0; instants before the start time
+ *    are skipped; clk[1] must be > 0 when NZ > 0. eha_disc sees d at t_k (right limit).
+ *  - doStep(t, h): |t - t_FMU| <= 1e-6*h + 64*eps*|t| is accepted (the step then ends at
+ *    t + h as the master sees it), larger mismatches are fmi2Error. h == 0 is allowed.
+ *  - fmi2SetupExperiment's tolerance (if defined) sets solver.rtol unless solver.rtol was
+ *    set explicitly.
+ *  - parameters, states, discrete variables and solver settings are settable only before
+ *    fmi2ExitInitializationMode; inputs in any mode but terminated. NaN/Inf -> fmi2Error.
+ *    GetReal before exitInitializationMode returns the eha_init-based start values.
+ *  - solver failure (NaN/Inf in xdot, step-size underflow, > 5e6 steps per call) ->
+ *    fmi2Error from doStep with a log message naming the time and the state; the instance
+ *    then refuses doStep until fmi2SetFMUstate or fmi2Reset.
+ *  - FMU state: a native binary blob (same build only, checked by a GUID hash and sizes)
+ *    with t, x, u, p, z, settings, sample index, both step-size memories, the pending-
+ *    discontinuity flag and the delay history: restoring reproduces results bit for bit.
+ *  - logging: errors/warnings always go to the logger with category "logStatusError"
+ *    (unless switched off by fmi2SetDebugLogging); other messages (category "logAll") only
+ *    with loggingOn. The message is passed as the format string with '%' doubled and no
+ *    variadic arguments. modelDescription.xml should declare both categories.
+ *  - no Integer/Boolean/String variables: the get/set functions accept only nvr == 0;
+ *    fmi2GetDirectionalDerivative, input/output derivatives, CancelStep and all Model
+ *    Exchange functions return fmi2Error.
+ */
 #ifndef EHA_MODEL_H
 #define EHA_MODEL_H
 
