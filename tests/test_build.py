@@ -306,6 +306,7 @@ def test_source_fmu_rebuild_gives_same_results(fmu_dir, tmp_path):
         pytest.fail("cmake is required for the source-FMU check (install cmake)")
     unzip = Path(extract(str(fmu_dir / "Servomotor.fmu"), str(tmp_path / "unz")))
     (unzip / "binaries" / "linux64" / "Servomotor.so").unlink()
+    (tmp_path / "cmake-build").mkdir()
     build_platform_binary(unzip, tmp_path / "cmake-build")
     rebuilt = tmp_path / "Servomotor.fmu"
     create_zip_archive(rebuilt, unzip)
@@ -333,3 +334,26 @@ def test_rebuild_only_what_changed(tmp_path, fmu_dir):
     rebuilt = {r.path.stem for r in results if r.rebuilt}
     assert "Controller" in rebuilt and "ClosedLoop" in rebuilt
     assert not rebuilt & {"Servomotor", "Hydraulics", "LoadBench", "OpenLoop"}
+
+
+def test_monolithic_fmu_agrees_with_rumoca(fmu_dir):
+    """An independent compiler (rumoca) simulates the closed test model
+    EHA.Systems.StepInertiaTest (20 mm step -10 -> +10 mm with the inertia, no inputs);
+    our ClosedLoop FMU driven by the same reference must agree within 1e-3 NRMSE on
+    position (issue #2; normalised by the 20 mm step)."""
+    import rumoca
+    from fmpy import simulate_fmu
+    root = fmu_dir.parent / "modelica"
+    session = rumoca.Session(roots=[str(root)])
+    model = session.load(str(root / "EHA" / "Systems" / "StepInertiaTest.mo"),
+                         model="EHA.Systems.StepInertiaTest")
+    r = model.simulate(t=(0.0, 0.4), dt=1e-4)
+    t_r, x_r = np.array(r.time), np.array(r["x"])
+    x_ref = np.array([(0.0, -0.01, 0.0), (0.05 - 1e-12, -0.01, 0.0), (0.05, 0.01, 0.0), (1.0, 0.01, 0.0)],
+                     dtype=[("time", float), ("x_ref", float), ("T_ext", float)])
+    res = simulate_fmu(str(fmu_dir / "ClosedLoop.fmu"), stop_time=0.4, step_size=1e-4,
+                       output_interval=1e-4, input=x_ref, output=["x"],
+                       start_values={"loadBench.J_load": 0.32, "loadBench.x_start": -0.01})
+    x_f = np.interp(t_r, res["time"], res["x"])
+    nrmse = np.sqrt(np.mean((x_f - x_r) ** 2)) / 0.02
+    assert nrmse <= 1e-3, f"NRMSE {nrmse:.2e}"

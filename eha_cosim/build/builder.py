@@ -1,8 +1,11 @@
 """buildModelFMU: Modelica class -> FMI 2.0 Co-Simulation FMU, rebuilt only when changed."""
 
 import dataclasses
+import json
 import time
 from pathlib import Path
+
+import pymoca.ast as A
 
 from . import causal, frontend, fmu
 from .errors import BuildError
@@ -39,7 +42,8 @@ def build_model_fmu(sources, class_name, out_dir=".", file_name_prefix=None, ver
     # the hash is taken over the *flattened* class, so editing one component rebuilds
     # only the FMUs that contain it
     flat = frontend.flatten(sources, class_name)
-    build_id = fmu.build_hash({class_name: str(flat.classes[class_name])}, class_name, prefix)
+    flat_text = json.dumps(A.Node.to_json(flat.classes[class_name]), sort_keys=True, default=str)
+    build_id = fmu.build_hash({class_name: flat_text}, class_name, prefix)
     if not force and out.exists() and fmu.existing_hash(out) == build_id:
         return BuildResult(out, False, time.perf_counter() - t0, class_name)
     info = frontend.rewrite(flat, class_name, sources)

@@ -292,7 +292,10 @@ static double cb_limit(void* ctx, double t, double h, int* bp)
         double tj = eha_hist_next_jump(&m->hist, t - tau + snap, t + h - tau + snap);
         if (tj < HUGE_VAL) {
             double hc = (tj + tau) - t;
-            if (hc > 0.0 && hc <= hn) { hn = hc; *bp = 1; }
+            /* a jump that arrives within rounding of t is arriving now: the history
+               lookup at t already snaps to it (right-hand value at a step start), so a
+               step of a few ulps towards it would only underflow */
+            if (hc > 4.0 * snap && hc <= hn) { hn = hc; *bp = 1; }
         }
     }
     return hn;

@@ -149,6 +149,9 @@ int eha_ros_integrate(eha_ros_t* s, double* tptr, double tstop, double* x, doubl
     int idx;
 
     while (tc < tstop) {
+        /* a remaining interval below rounding of t (e.g. a sample instant computed as
+           start + k*period vs a communication point summed by the importer) is no step */
+        if (tstop - tc <= 16.0 * DBL_EPSILON * fmax(fabs(tc), fabs(tstop))) break;
         if (need_f0) {
             if (s->rhs(s->ctx, tc, x, 0, F0)) {
                 s->fail_time = tc; return EHA_ROS_ERR_RHS;

@@ -1,0 +1,29 @@
+# Two entry points (README): `make demo` and `make test`. Both create .venv and install
+# the project from its own files first, so they work on a fresh machine.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+
+.PHONY: demo test install build clean
+
+$(BIN)/eha-cosim: pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	$(BIN)/pip install --quiet -e '.[test]'
+	touch $(BIN)/eha-cosim
+
+install: $(BIN)/eha-cosim
+
+build: install
+	$(BIN)/eha-cosim build
+
+# the main job: build the FMUs from modelica/ and run the thesis's closed-loop step
+# with the inertia (results, plots and checks in out/step_inertia/)
+demo: build
+	$(BIN)/eha-cosim run scenarios/step_inertia.yaml --out out/step_inertia
+
+test: install
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf fmus out .pytest_cache
