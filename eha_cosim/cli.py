@@ -66,14 +66,27 @@ def make_parser():
     return p
 
 
+# Sub-commands of the other concerns: each module has ``register(subparsers)``.
+COMMAND_MODULES = [
+    "eha_cosim.runner.cli",      # run, check
+    "eha_cosim.identify.cli",    # identify, report
+    "eha_cosim.diagnose.cli",    # diagnose, synth
+    "eha_cosim.exchange.cli",    # export-ssp, export-fmu
+    "eha_cosim.sweep.cli",       # sweep
+]
+
+
 def _extra_commands():
-    """Sub-commands of other concerns register themselves here (run, check, ...)."""
+    import importlib
     regs = []
-    try:
-        from .runner.cli import register
-        regs.append(register)
-    except ImportError:
-        pass
+    for name in COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(name)
+        except ModuleNotFoundError as e:
+            if e.name and (name == e.name or name.startswith(e.name + ".")):
+                continue  # that concern is not installed/written yet
+            raise
+        regs.append(mod.register)
     return regs
 
 
