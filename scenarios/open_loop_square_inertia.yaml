@@ -1,0 +1,37 @@
+name: open_loop_square_inertia
+about: >-
+  Open loop (no position controller): a +-3 V speed command (3 V = 900 rpm) square wave
+  at 4 Hz for 1 s into the servo drive, the 0.32 kg.m2 inertia on the lever (145 kg equivalent at the rod), thesis §4.2.1. The piston ramps at
+  D w / A = 104 mm/s between 0 and about +13.5 mm (mid-stroke start, within the
+  +-20 mm end stops).
+system: open_loop
+parameters:
+  LoadBench.J_load: 0.32 kg.m2
+  LoadBench.x_start: 0 mm
+inputs:
+  Servomotor.u_cmd: {signal: square, amplitude: 3 V, frequency: 4 Hz}
+  LoadBench.T_ext: 0 N.m
+master: {algorithm: gauss-seidel, step: 0.1 ms}
+stop_time: 1 s
+record: [Hydraulics.F_hyd, LoadBench.F_fric]
+checks:
+  - {name: motor_speed_3V, metric: value_at, signal: Servomotor.w, time: 0.37 s,
+     near: 900 rpm, tol: 3 %, source: "thesis §4.2.1.1 (3 V = 900 rpm; ±10 V = ±3000 rpm, §3.2)",
+     known_miss: "with the inertia the drive model's slow speed integral (Ti = 50 ms, chosen,
+       docs/modelica.md) is still about 4 % above 900 rpm 120 ms after the reversal (the
+       actuator alone: about 3 %)"}
+     # at the end of a half period, when the drive's speed loop has settled; 3 %: the
+     # drive's speed error at constant command (its gains are estimated, §4.1.3)
+  - {name: ramp_slope, metric: slope, signal: x, window: [0.28 s, 0.37 s],
+     near: 104 mm/s, tol: 5 %,
+     source: "thesis §4.2.1.1 (slopes match the measurement); 104 mm/s = 3/10 of 347 mm/s (Table 6)",
+     known_miss: "the drive model's speed PI (gains unknown in the thesis, chosen with Ti = 50 ms,
+       docs/modelica.md) overshoots to about 1050 rpm after each reversal and reaches 900 rpm
+       only at the end of the half period, so the mean slope is about 10 % steeper than
+       900 rpm gives; the real drive settles faster"}
+     # 5 %: the command scaling is exact; pump leakage (~1.4 %) and the LVDT remain
+  - {name: relief_pressure, metric: max, signal: p_a, max: 210 bar,
+     source: "thesis §3.4 (relief valves at 210 bar)"}
+  - {name: relief_pressure_b, metric: max, signal: p_b, max: 210 bar,
+     source: "thesis §3.4 (relief valves at 210 bar)"}
+  - {name: stroke, metric: abs_max, signal: LoadBench.x, max: 20 mm, source: "Table 2 (stroke ±20 mm)"}

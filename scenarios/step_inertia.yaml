@@ -1,0 +1,44 @@
+name: step_inertia
+about: >-
+  Closed-loop 20 mm position step with the 0.32 kg.m2 inertia on the lever (145 kg
+  equivalent at the rod), K_p = 45000 rad/s/m (thesis §4.2.2.2, Fig. 85). The step goes
+  from -10 mm to +10 mm (LoadBench.x_start) so that it stays clear of the +-20 mm end
+  stops (docs/modelica.md).
+system: closed_loop
+parameters:
+  LoadBench.J_load: 0.32 kg.m2
+  LoadBench.x_start: -10 mm
+  Controller.Kp: 45000 rad/s/m
+inputs:
+  Controller.x_ref: {signal: step, time: 0.05 s, offset: -10 mm, height: 20 mm}
+  LoadBench.T_ext: 0 N.m
+master: {algorithm: gauss-seidel, step: 0.1 ms, step_multiples: {Controller: 10}}
+stop_time: 0.5 s
+record: [LoadBench.F_fric, Hydraulics.F_hyd]
+checks:
+  # the measured step response (Fig. 85)
+  - {name: rise_time_5_95, metric: rise_time, signal: x, band: 5-95 %, near: 60 ms, tol: 10 %,
+     source: "thesis §4.2.2.2, Fig. 85 (rise 5-95 % 60 ms)"}
+     # 10 %: the figure is read from a plot sampled at 1 kHz; the rise time is set by the
+     # speed saturation (3000 rpm), which the model reproduces to ~1 %
+  - {name: peak_speed, metric: peak_speed, signal: LoadBench.v, near: 336 mm/s, tol: 5 %,
+     source: "thesis §4.2.2.2, Fig. 85 (mean peak speed 336 mm/s)"}
+     # 5 %: the measured speed is a differentiated LVDT signal averaged over several steps;
+     # the pump's volumetric losses at full speed are ~1.4 % (§4.1.2)
+  - {name: steady_state_error, metric: steady_state_error, signal: x, near: 0.01 mm, tol: 0.01 mm,
+     source: "thesis §4.2.2.2, Fig. 85 (steady-state error 0.01 mm)"}
+     # absolute 0.01 mm: the figure is at the LVDT's noise level (about 3 µm, §3.6)
+  - {name: settling_time_fig85, metric: settling_time, signal: x, band: 1 %, near: 58 ms, tol: 25 %,
+     source: "thesis §4.2.2.2, Fig. 85 (settling 58 ms)",
+     known_miss: "the model overshoots (about 7 %) and rings on the 145 kg oil-column mode, so it
+       enters the 1 % band only after about 0.16-0.23 s; the measurement undershoots instead
+       (thesis: 'measurement undershoots where the model overshoots'), which the thesis
+       attributes to bulk modulus, friction and structural effects the nominal model lacks"}
+  # the requirements (Table 3)
+  - {name: rise_time_req, metric: rise_time, signal: x, max: 120 ms, source: "Table 3 (rise time 0.120 s)"}
+  - {name: settling_time_req, metric: settling_time, signal: x, band: 1 %, max: 240 ms,
+     source: "Table 3 (settling time 0.240 s, 1 % band)"}
+  - {name: overshoot_req, metric: overshoot, signal: x, max: 10 %, source: "Table 3 (overshoot <= 10 %)"}
+  - {name: undershoot_req, metric: undershoot, signal: x, max: 1 %, source: "Table 3 (undershoot <= 1 %)"}
+  - {name: steady_state_error_req, metric: steady_state_error, signal: x, max: 0.2 mm,
+     source: "Table 3 (steady-state error allowed 0.2 mm)"}

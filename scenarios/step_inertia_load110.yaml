@@ -1,0 +1,54 @@
+name: step_inertia_load110
+about: >-
+  Closed-loop 20 mm step with the 0.32 kg.m2 inertia against a 110 N.m external load
+  at the lever pivot (110 N.m / 0.0486 m = 2263 N at the rod, about 36 bar load
+  pressure), thesis §4.3, Fig. 90. The load motor applies the torque at 0.05 s; the
+  actuator holds -10 mm against it, then steps to +10 mm at 0.5 s (from -10 mm so that
+  it stays clear of the +-20 mm end stops, docs/modelica.md). The torque resists
+  x > 0.
+system: closed_loop
+parameters:
+  LoadBench.J_load: 0.32 kg.m2
+  LoadBench.x_start: -10 mm
+  Controller.Kp: 45000 rad/s/m
+inputs:
+  Controller.x_ref: {signal: step, time: 0.5 s, offset: -10 mm, height: 20 mm}
+  LoadBench.T_ext: {signal: step, time: 0.05 s, height: 110 N.m}
+master: {algorithm: gauss-seidel, step: 0.1 ms, step_multiples: {Controller: 10}}
+stop_time: 1 s
+record: [Hydraulics.F_hyd, LoadBench.F_fric]
+checks:
+  - {name: load_force_hold, metric: final_value, signal: Hydraulics.F_hyd, window: [0.4 s, 0.5 s],
+     near: 2232 N, tol: 3 %,
+     source: "thesis §4.3 (36 bar load pressure while holding; 36 bar x 620 mm2 = 2232 N)"}
+     # A (p_a - p_b): the load pressure as a force; 3 %: the thesis rounds to 36 bar
+     # (2263 N / 620 mm2 = 36.5 bar)
+  - {name: motor_speed_hold, metric: final_value, signal: Servomotor.w, window: [0.4 s, 0.5 s],
+     near: 88 rpm, tol: 10 %, source: "thesis §4.3 (motor about 88 rpm while holding the load)",
+     known_miss: "holding the load, the pump runs only to replace its internal leakage at
+       36 bar; the model takes that leakage from the Table 7 map and needs about 106 rpm, the
+       bench 88 rpm: the thesis (ch. 5) names the pump leakage at low speed and high pressure
+       as not represented by its model"}
+     # 10 %: a low motor speed read from the drive, resolution of the figure
+  - {name: steady_state_error_fig90, metric: steady_state_error, signal: x, window: {last: 0.1 s},
+     near: 0.2 mm, tol: 10 %, source: "thesis §4.3 (steady-state error 0.2 mm under 110 N.m)",
+     known_miss: "a proportional loop holds the load with the error w_hold / K_p; with the
+       model's 106 rpm holding speed (see motor_speed_hold) that is 0.25 mm; the thesis
+       says its model's error differs for the same reason (leakage at low speed and high
+       pressure not captured)"}
+     # 10 % = 0.02 mm: the LVDT noise is about 3 µm, the figure is given to 0.1 mm
+  - {name: mean_speed_fig90, metric: peak_speed, signal: LoadBench.v, near: 288 mm/s, tol: 5 %,
+     source: "thesis §4.3, Fig. 90 (mean speed 288 mm/s; the plateau speed, like the 336 mm/s of Fig. 85)",
+     known_miss: "under load the model's drive keeps about 2900 rpm (3 % droop) and the piston
+       reaches 325 mm/s; the bench loses more speed under load (its drive's loaded dynamics
+       are a black box in the thesis, estimated unloaded only, §4.1.3 and ch. 5)"}
+     # 5 %: as for Fig. 85
+  - {name: loaded_velocity_req, metric: peak_speed, signal: LoadBench.v, min: 265 mm/s,
+     source: "Table 2 (loaded velocity 265 mm/s at 2000 N; the load here is 2263 N)"}
+  - {name: steady_state_error_req, metric: steady_state_error, signal: x, window: {last: 0.1 s},
+     max: 0.2 mm, source: "Table 3 (steady-state error allowed 0.2 mm)",
+     known_miss: "0.25 mm under this load: see steady_state_error_fig90"}
+  - {name: rise_time_req, metric: rise_time, signal: x, t0: 0.5 s, max: 120 ms, source: "Table 3 (rise time 0.120 s)"}
+  - {name: settling_time_req, metric: settling_time, signal: x, t0: 0.5 s, band: 1 %, max: 240 ms,
+     source: "Table 3 (settling time 0.240 s, 1 % band)"}
+  - {name: overshoot_req, metric: overshoot, signal: x, t0: 0.5 s, max: 10 %, source: "Table 3 (overshoot <= 10 %)"}
