@@ -33,6 +33,33 @@ class FMUCallError(Exception):
         super().__init__(msg)
 
 
+def _load_problem(info: FMUInfo, exc: Exception) -> str:
+    """Why an FMU's binary could not be loaded, in the archive's own terms (not the path
+    of a temporary extraction)."""
+    import zipfile
+    import fmpy
+    ident = info.md.coSimulation.modelIdentifier
+    ext = {"linux": ".so", "darwin": ".dylib"}.get(fmpy.system, ".dll")
+    plat = f"binaries/{fmpy.platform}/"
+    want = f"{plat}{ident}{ext}"
+    try:
+        with zipfile.ZipFile(info.path) as z:
+            names = z.namelist()
+    except Exception:
+        return str(exc)
+    if want not in names:
+        have = sorted({n.split("/")[1] for n in names
+                       if n.startswith("binaries/") and n.count("/") >= 2 and n.split("/")[1]})
+        return (f"no binary for this platform ({fmpy.platform}): the archive has no {want}; "
+                f"platforms it has: {', '.join(have) or 'none'}"
+                + (" (a source FMU: compile it for this platform first)"
+                   if any(n.startswith("sources/") for n in names) else ""))
+    msg = str(exc)
+    tail = msg.split(": ")[-1] if ": " in msg else ""
+    return f"the binary {want} is not a loadable shared library for this platform" + \
+        (f" ({tail.strip()})" if tail.strip() else "")
+
+
 class Slave:
     """A loaded, instantiated FMU (FMI 2.0 or 3.0 co-simulation)."""
 
@@ -63,7 +90,8 @@ class Slave:
         except Exception as e:
             self.close()
             from .errors import MasterError
-            raise MasterError(f"FMU '{info.name}' ({info.path}): cannot load: {e}") from None
+            raise MasterError(f"FMU '{info.name}' ({info.path}): cannot load: "
+                              f"{_load_problem(info, e)}") from None
         f = self.fmu._functions
         p = "fmi3" if self.v3 else "fmi2"
         self._set = f[p + ("SetFloat64" if self.v3 else "SetReal")]
