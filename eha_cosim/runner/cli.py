@@ -63,9 +63,16 @@ def format_value(v, unit: str | None) -> str:
     name, f = _DISPLAY.get(unit or "", (unit or "", 1.0))
     x = v * f
     a = abs(x)
-    txt = f"{x:.3g}" if a < 10 else (f"{x:.1f}" if a < 1000 else f"{x:.0f}")
     if a != 0 and (a < 1e-3 or a >= 1e6):
         txt = f"{x:.3g}"
+    elif a < 10:
+        txt = f"{x:.3g}"
+    elif a < 100:
+        txt = f"{x:.1f}"
+        if txt.endswith(".0"):
+            txt = txt[:-2]
+    else:
+        txt = f"{x:.0f}"
     return f"{txt} {name}".rstrip()
 
 

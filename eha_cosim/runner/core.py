@@ -38,7 +38,8 @@ Defaults (when the scenario's ``master`` section does not say):
 * the Controller stepped every ``round(Ts / step)`` macro steps (10 at 1e-4 s: its
   1 kHz sampling; the FMU samples internally too, so any multiple that divides Ts is
   exact) unless the algorithm varies the step;
-* input extrapolation 0 (hold).
+* input extrapolation 0 (hold);
+* divergence bounds :data:`DEFAULT_BOUNDS` (500 bar, 1 m/s, 2000 rad/s, 1 m).
 """
 
 from __future__ import annotations
@@ -57,10 +58,19 @@ from ..results.channels import VARIABLE_UNITS, variables_for_channel
 from ..results.result import Result
 
 __all__ = ["RunOutcome", "run_scenario", "build_system", "DEFAULT_STEP", "DEFAULT_ALGORITHM",
+           "DEFAULT_BOUNDS",
            "STANDARD_RECORD", "default_out_dir", "parse_assignment"]
 
 DEFAULT_STEP = 1e-4
 DEFAULT_ALGORITHM = "gauss-seidel"
+
+#: physical bounds by unit (|value| beyond them: the run diverged), tighter than the
+#: master's generic ones so that a coupling that has gone wrong is reported, not
+#: returned as a result: pressures 500 bar (the relief valves open at 210 bar; an
+#: end-stop impact stays below ~300 bar), speeds 1 m/s (~3x the 347 mm/s no-load
+#: maximum, Table 6), motor speed 2000 rad/s (~6x 3000 rpm), positions 1 m (the
+#: stroke is +-20 mm)
+DEFAULT_BOUNDS = {"Pa": 5e7, "m/s": 1.0, "rad/s": 2000.0, "m": 1.0}
 
 #: always recorded when the system has them (the measured-data channels and what the
 #: plots show); a scenario's ``record`` adds to these
@@ -462,7 +472,8 @@ def _bode_output(chirp_input: str, result: Result) -> str | None:
 def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None = None,
                  fmu_overrides: Mapping | None = None, monolithic: bool = False,
                  progress: Callable[[float, float], None] | None = None,
-                 write_files: bool = True, plots: bool = True) -> RunOutcome:
+                 write_files: bool = True, plots: bool = True,
+                 bounds: Mapping | None = None) -> RunOutcome:
     """Run a scenario (a path or a :class:`~eha_cosim.scenario.Scenario`).
 
     out_dir:       where the files go (default ``out/<scenario name>/`` below the
@@ -475,6 +486,8 @@ def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None =
                    the co-simulation; same names.
     progress:      ``progress(t, t_end)``, called now and then during the run.
     plots:         write the PNG plots (with ``write_files``).
+    bounds:        divergence bounds by unit or ``FMU.var`` (default
+                   :data:`DEFAULT_BOUNDS`; ``False``: only non-finite values).
 
     Returns a :class:`RunOutcome`.  Raises :class:`InputError` for bad input.
     """
@@ -500,7 +513,8 @@ def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None =
                            start_time=scenario.start_time, parameters=params,
                            inputs=dict(scenario.inputs), record=record,
                            step_multiples=settings["step_multiples"],
-                           extrapolation=settings["extrapolation"], progress=progress)
+                           extrapolation=settings["extrapolation"], progress=progress,
+                           bounds=DEFAULT_BOUNDS if bounds is None else bounds)
     except InputError as e:
         key = "master" if scenario.lines.get("master") is not None else None
         raise e.with_location(None if scenario.path is None else str(scenario.path),
@@ -558,6 +572,7 @@ def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None =
             "step_multiples": settings["step_multiples"],
             "extrapolation": settings["extrapolation"],
             "algorithm_options": opts,
+            "bounds": DEFAULT_BOUNDS if bounds is None else bounds,
             "defaults_used": settings["defaults_used"],
             "notes": settings["notes"],
             "start_time": scenario.start_time,
