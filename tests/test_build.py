@@ -357,3 +357,28 @@ def test_monolithic_fmu_agrees_with_rumoca(fmu_dir):
     x_f = np.interp(t_r, res["time"], res["x"])
     nrmse = np.sqrt(np.mean((x_f - x_r) ** 2)) / 0.02
     assert nrmse <= 1e-3, f"NRMSE {nrmse:.2e}"
+
+
+def test_cli_build_omc_requires_omc(tmp_path, monkeypatch):
+    """`eha-cosim build --omc` hands the script to OpenModelica; without omc on the PATH
+    it says so instead of silently using the project's builder."""
+    import subprocess
+    import sys
+    if shutil.which("omc"):
+        pytest.fail("omc is installed here: this test checks the message when it is not")
+    env = dict(__import__("os").environ, PATH=str(Path(sys.executable).parent) + ":/usr/bin:/bin")
+    proc = subprocess.run([sys.executable, "-m", "eha_cosim.cli", "build", "--omc"],
+                          capture_output=True, text=True, env=env)
+    assert proc.returncode == 1 and "no 'omc' on the PATH" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_cli_build_error_is_one_line(tmp_path):
+    import subprocess
+    import sys
+    s = write(tmp_path, "b.mos", 'loadFile("nope.mo");\n')
+    proc = subprocess.run([sys.executable, "-m", "eha_cosim.cli", "build", str(s)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert proc.stderr.startswith("error: ") and "b.mos:1" in proc.stderr and "nope.mo" in proc.stderr
+    assert "Traceback" not in proc.stderr

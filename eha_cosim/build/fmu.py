@@ -226,6 +226,9 @@ def model_description_xml(cm, model_identifier, guid, variables_, description=""
         base = _BASE_UNITS.get(u)
         if base is not None:
             ET.SubElement(e, "BaseUnit", {k: str(x) for k, x in base.items()})
+    lc = ET.SubElement(root, "LogCategories")  # the categories fmi2_wrapper.c logs under
+    ET.SubElement(lc, "Category", {"name": "logStatusError", "description": "errors and warnings"})
+    ET.SubElement(lc, "Category", {"name": "logAll", "description": "all messages (with loggingOn)"})
     ET.SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stopTime": "1.0",
                                               "stepSize": "0.0001"})
     mv = ET.SubElement(root, "ModelVariables")
