@@ -183,6 +183,17 @@ def find_class_line(files, class_name):
     return None, None
 
 
+def _declaration_line(files, type_name, symbol):
+    """(file, line) of the first declaration ``type_name ... symbol``, or None."""
+    last = re.escape(type_name.split(".")[-1])
+    pat = re.compile(r"\b" + last + r"\b[^;]*\b" + re.escape(symbol) + r"\b")
+    for f in files:
+        for i, text in enumerate(Path(f).read_text(encoding="utf-8").splitlines(), 1):
+            if pat.search(text.split("//")[0]):
+                return f, i
+    return None
+
+
 def flatten(sources, class_name):
     """Flatten one class with pymoca; errors name the class and, where found, its file."""
     if not re.fullmatch(r"[A-Za-z_]\w*(\.[A-Za-z_]\w*)*", class_name or ""):
@@ -199,6 +210,11 @@ def flatten(sources, class_name):
         raise BuildError(f"unknown class or name while flattening {class_name}: {e}") from None
     except (pymoca.tree.ModelicaError, AssertionError, KeyError, AttributeError, TypeError) as e:
         f, line = find_class_line(sources.files, class_name)
+        m = re.match(r"Type (\S+) of symbol (\S+) not found", str(e))
+        if m:  # an unknown class: point at the declaration that uses it
+            f, line = _declaration_line(sources.files, m.group(1), m.group(2)) or (f, line)
+            raise BuildError(f"{class_name}: unknown class {m.group(1)} (component {m.group(2)}); "
+                             "no class of that name is loaded", f, line) from None
         raise BuildError(f"cannot flatten {class_name}: {type(e).__name__}: {e}", f, line) from None
     if class_name not in flat.classes:
         raise BuildError(f"unknown class {class_name}")

@@ -137,6 +137,10 @@ def parse(text, file):
                                      file, toks[i].line, toks[i].col)
                 args.append(expr())
             if not peek(")"):
+                if i < len(toks) and not peek(","):
+                    t = toks[i]
+                    raise BuildError(f"{name.value}(): expected ',' or ')' after an argument but "
+                                     f"found {t.value!r}", file, t.line, t.col)
                 expect("op", ",")
         expect("op", ")")
         if i < len(toks):
