@@ -473,6 +473,7 @@ class _Builder:
             elif key == "against":
                 p = Path(F.text(c, "a CSV file"))
                 o[key] = p if p.is_absolute() else self.base_dir / p
+                self.against_file(y, c, o[key])
             elif key in ("differentiate", "normalise"):
                 o[key] = F.boolean(c)
             elif key == "final":
@@ -482,6 +483,20 @@ class _Builder:
         if "fmin" in o and "fmax" in o and o["fmin"] >= o["fmax"]:
             raise y.get("fmin").error("fmin must be below fmax")
         return o
+
+    def against_file(self, y: Y, c: Y, path: Path) -> None:
+        """An ``against`` CSV is read now, so that a bad file or a missing column is an
+        error at the check's line before the run, not a failed check after it."""
+        from ..results.csvio import read_csv
+        try:
+            data = read_csv(path)
+        except InputError as e:
+            raise c.error(f"against file {c.value!r}: {e}") from None
+        cy = y.get("column") or y.get("signal")
+        col = cy.value if cy is not None and isinstance(cy.value, str) else None
+        if col is not None and data.resolve(col) is None:
+            raise cy.error(f"the against file {c.value!r} has no column '{col}'; its columns: "
+                           f"{', '.join(data.signals)}")
 
     def band(self, c: Y, metric: str):
         """rise_time: ``10-90 %`` / ``[5 %, 95 %]``; settling_time: ``2 %``."""
