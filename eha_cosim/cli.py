@@ -103,6 +103,13 @@ def main(argv=None):
             raise
         print(f"error: {e}", file=sys.stderr)
         return 1
+    except OSError as e:  # a file or directory that cannot be read or written
+        if args.debug:
+            raise
+        where = e.filename if e.filename is not None else ""
+        what = e.strerror or str(e)
+        print(f"error: {where}: {what}" if where else f"error: {what}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":
