@@ -29,7 +29,7 @@ from .result import as_result
 __all__ = ["MetricError", "rise_time", "settling_time", "overshoot", "undershoot",
            "steady_state_error", "peak_speed", "mean_speed", "slope", "window_mask",
            "frequency_response", "FrequencyResponse", "bandwidth_3db", "phase_crossing_frequency",
-           "nrmse", "compute_metric", "evaluate_check", "METRIC_FUNCTIONS", "step_values"]
+           "nrmse", "dead_band", "viscous_friction", "compute_metric", "evaluate_check", "METRIC_FUNCTIONS", "step_values"]
 
 
 class MetricError(InputError):
@@ -442,6 +442,86 @@ def phase_crossing_frequency(t, u, y, *, degrees=-90.0, **kw) -> float:
 
 
 # ---------------------------------------------------------------------------------------
+# characterisation tests (pump dead band, friction law)
+
+def dead_band(t, flow, speed, *, threshold=None, direction="both", window=None) -> float:
+    """Pump dead band [the speed's unit]: the half-width of the no-flow region of a
+    speed ramp at constant load pressure (thesis §4.1.2.2: "the no flow region which is
+    about ±250 rpm").
+
+    For each direction of rotation present in the data (``speed > 0``, ``speed < 0``;
+    ``direction`` ``"positive"``/``"negative"`` keeps one), the samples are ordered by
+    ``|speed|``; the dead band of that direction is the lowest ``|speed|`` above which
+    ``|flow|`` stays above ``threshold`` (the last sample at or below the threshold and
+    the next one are interpolated linearly).  ``threshold`` is in the flow's unit;
+    default 1 % of ``max |flow|`` in the window.  With both directions the mean of the
+    two half-widths is returned.  Raises :class:`MetricError` when the flow never
+    leaves the threshold (no flow at all) or never stays above it.
+    """
+    t, q = _arrays(t, flow)
+    _, w = _arrays(t, speed)
+    m = window_mask(t, window)
+    q, w = np.abs(q[m]), w[m]
+    if threshold is None:
+        threshold = 0.01 * float(np.max(q))
+    if not threshold > 0:
+        raise MetricError("dead_band: no flow in the window (threshold 0)")
+    if direction not in ("both", "positive", "negative"):
+        raise MetricError(f"dead_band: direction must be both, positive or negative, got {direction!r}")
+    halves = []
+    for sgn, name in ((1.0, "positive"), (-1.0, "negative")):
+        if direction not in ("both", name):
+            continue
+        sel = sgn * w > 0
+        if sel.sum() < 2:
+            continue
+        ws, qs = sgn * w[sel], q[sel]
+        order = np.argsort(ws, kind="stable")
+        ws, qs = ws[order], qs[order]
+        low = np.nonzero(qs <= threshold)[0]
+        if low.size == 0:
+            halves.append(float(ws[0]))  # flow from the lowest speed on
+            continue
+        k = low[-1]
+        if k == ws.size - 1:
+            raise MetricError(f"dead_band: the flow never rises above {threshold:g} "
+                              f"({name} direction, up to |speed| {ws[-1]:g})")
+        q0, q1 = qs[k], qs[k + 1]
+        frac = 0.0 if q1 == q0 else (threshold - q0) / (q1 - q0)
+        halves.append(float(ws[k] + min(max(frac, 0.0), 1.0) * (ws[k + 1] - ws[k])))
+    if not halves:
+        raise MetricError(f"dead_band: no samples with {direction} speed")
+    return float(np.mean(halves))
+
+
+def viscous_friction(t, force, velocity, *, v_min=0.0, mass=0.0, window=None) -> float:
+    """Viscous friction coefficient [force unit / velocity unit] by the thesis's method
+    (§4.1.1, Eq. 4.1): the friction force ``F = force - mass · dv/dt`` (``force`` is the
+    load-pressure force ``A (p_a - p_b)``; ``mass`` the moving mass, 0 to neglect the
+    inertia) is fitted by least squares with ``F = K_vp v + F_fwd [v > 0] - F_rev [v < 0]``
+    (a direction-dependent Coulomb term and one viscous slope) over the samples with
+    ``|v| > v_min`` in ``window``; returns ``K_vp``.  Near-zero velocities (static
+    friction) are left out with ``v_min``, as in the thesis.
+    """
+    t, f = _arrays(t, force)
+    _, v = _arrays(t, velocity)
+    if mass:
+        f = f - float(mass) * np.gradient(v, t)
+    m = window_mask(t, window) & (np.abs(v) > v_min)
+    fwd, rev = m & (v > 0), m & (v < 0)
+    if fwd.sum() < 3 and rev.sum() < 3:
+        raise MetricError(f"viscous_friction: fewer than 3 samples with |v| > {v_min:g}")
+    cols = [v[m]]
+    if fwd.sum():
+        cols.append(fwd[m].astype(float))
+    if rev.sum():
+        cols.append(-rev[m].astype(float))
+    a = np.column_stack(cols)
+    coef, *_ = np.linalg.lstsq(a, f[m], rcond=None)
+    return float(coef[0])
+
+
+# ---------------------------------------------------------------------------------------
 # comparison of runs
 
 def nrmse(t_ref, y_ref, t, y, *, window=None) -> float:
@@ -475,7 +555,7 @@ METRIC_FUNCTIONS = {
     "mean": mean_value, "max": max_value, "min": min_value, "abs_max": abs_max_value,
     "rms": rms_value, "final_value": final_value, "value_at": value_at,
     "bandwidth_3db": bandwidth_3db, "phase_90_frequency": phase_crossing_frequency,
-    "nrmse": nrmse,
+    "nrmse": nrmse, "dead_band": dead_band, "viscous_friction": viscous_friction,
 }
 _STEP = ("rise_time", "settling_time", "overshoot", "undershoot")
 _NEEDS_REF = _STEP + ("steady_state_error", "bandwidth_3db", "phase_90_frequency")
@@ -508,7 +588,8 @@ def compute_metric(name: str, result, spec) -> float:
     ``spec``: a :class:`~eha_cosim.scenario.Check` or a mapping with ``signal`` and the
     metric's options in SI (``band``, ``window``, ``reference`` signal name, ``t0``,
     ``final``, ``target``, ``differentiate``, ``fmin``, ``fmax``, ``normalise``,
-    ``time``, ``relative_to``; for ``nrmse``: ``reference`` (a signal of the same
+    ``time``, ``relative_to``; ``speed``/``threshold``/``direction`` for ``dead_band``,
+    ``velocity``/``v_min``/``mass`` for ``viscous_friction``; for ``nrmse``: ``reference`` (a signal of the same
     result), or ``against`` (a CSV file / :class:`Result`) and ``column``).
     Step metrics and the steady-state error use the position reference
     (``Controller.x_ref`` / ``x_ref``) when none is named and it is in the result.
@@ -541,6 +622,12 @@ def compute_metric(name: str, result, spec) -> float:
         return nrmse(t, result[ref_name], t, y, window=s.get("window"))
     if ref_name is None and name in _NEEDS_REF and "target" not in s:
         ref_name = _default_reference(result, sig)
+    if name in ("dead_band", "viscous_friction"):
+        key = "speed" if name == "dead_band" else "velocity"
+        other = s.pop(key, None)
+        if other is None:
+            raise MetricError(f"{name} needs '{key}': the {key} signal")
+        return fn(t, y, result[other], **s)
     if name in ("bandwidth_3db", "phase_90_frequency"):
         if ref_name is None:
             raise MetricError(f"{name} needs 'reference': the chirp input signal")

@@ -83,6 +83,10 @@ STANDARD_RECORD = (
 #: the system FMU that runs a scenario of each co-simulation system "monolithically"
 MONOLITHIC_MODEL = {"closed_loop": "ClosedLoop", "open_loop": "OpenLoop"}
 
+#: instances of a system FMU beyond the four EHA components (scenario name -> instance),
+#: e.g. the pump test bench's valves and instruments (``PumpBench.p_set``, ``PumpBench.Q_out``)
+MONOLITHIC_EXTRA_INSTANCES = {"PumpTestBench": {"PumpBench": "pumpBench"}}
+
 _PLOT_FILES = ("position.png", "speed.png", "pressures.png", "bode.png")
 
 
@@ -192,7 +196,9 @@ def build_system(scenario, *, monolithic: bool = False, fmu_overrides: Mapping |
     if model is not None:
         path = _fmu_file(scenario, model, fmu_overrides)
         _need(scenario, model, path)
-        sysd = mono_system(path)
+        from ..master.system import EHA_INSTANCES
+        sysd = mono_system(path, instances={**EHA_INSTANCES,
+                                            **MONOLITHIC_EXTRA_INSTANCES.get(model, {})})
     else:
         if system == "closed_loop":
             names, conns = ("Controller", "Servomotor", "Hydraulics", "LoadBench"), CLOSED_LOOP_CONNECTIONS

@@ -53,6 +53,8 @@ METRICS: dict[str, tuple[str, tuple[str, ...]]] = {
     "bandwidth_3db": ("Hz", ("reference", "window", "fmin", "fmax", "normalise")),
     "phase_90_frequency": ("Hz", ("reference", "window", "fmin", "fmax")),
     "nrmse": ("1", ("reference", "against", "column", "window")),
+    "dead_band": ("rad/s", ("speed", "threshold", "direction", "window")),
+    "viscous_friction": ("N.s/m", ("velocity", "v_min", "mass", "window")),
 }
 CHECK_KEYS = ("name", "metric", "signal", "min", "max", "near", "tol", "source", "known_miss")
 
@@ -437,6 +439,8 @@ class _Builder:
             return sdim
         if kind == "signal/s":
             return None if sdim is None else sdim / Dim(s=1)
+        if kind in ("rad/s", "N.s/m"):
+            return dimension_of(kind)
         if kind == "speed":
             diff = y.get("differentiate")
             if diff is not None and diff.value is True:
@@ -467,7 +471,15 @@ class _Builder:
                 o[key] = F.quantity(c, "Hz", positive=True)
             elif key == "target":
                 o[key] = F.quantity(c, sdim)
-            elif key in ("reference", "column"):
+            elif key == "threshold":
+                o[key] = F.quantity(c, sdim, nonneg=True)
+            elif key == "v_min":
+                o[key] = F.quantity(c, "m/s", nonneg=True)
+            elif key == "mass":
+                o[key] = F.quantity(c, "kg", nonneg=True)
+            elif key == "direction":
+                o[key] = F.choice(c, ("both", "positive", "negative"), "direction of rotation")
+            elif key in ("reference", "column", "speed", "velocity"):
                 v = F.text(c, "a signal name")
                 o[key] = v
             elif key == "against":
