@@ -303,3 +303,38 @@ def test_progress_bar_tty_and_log():
     bar2(0.25, 1.0)
     assert s2.getvalue() == "y: 25 % (3.0 s elapsed, ETA 9.0 s)\n"
     assert "\r" not in s2.getvalue()
+
+
+# --- the pytest items ---------------------------------------------------------------------
+
+pytest_plugins = ["pytester"]
+
+
+def test_pytest_items_per_check(fmu_dir, tmp_path, pytester):
+    d = tmp_path / "sc"
+    d.mkdir()
+    write(d, "a_pass", RISE_OK + MISS_FAILS)
+    write(d, "b_strict", MISS_PASSES)
+    write(d, "c_diverges", RISE_OK + MISS_FAILS, master=JACOBI_HUGE)
+    pytester.makepyfile(test_sc=f"""
+        from eha_cosim.runner.collect import ScenarioChecks
+        pytest_plugins = ["eha_cosim.runner.pytest_plugin"]
+        checks = ScenarioChecks({str(d)!r}, build=False)
+    """)
+    r = pytester.runpytest_inprocess("-v", "-p", "no:cacheprovider")
+    out = r.stdout.str()
+    assert "test_sc.py::a_pass::rise_time-x PASSED" in out
+    assert "test_sc.py::a_pass::fast XFAIL" in out
+    assert "test_sc.py::b_strict::slow FAILED" in out            # strict: a known miss that passes
+    assert "test_sc.py::c_diverges::rise_time-x FAILED" in out
+    assert "test_sc.py::c_diverges::fast FAILED" in out          # an incomplete run is no xfail
+    assert "diverged" in out
+    r.assert_outcomes(passed=1, xfailed=1, failed=3)
+    # one scenario by node id
+    r = pytester.runpytest_inprocess("test_sc.py::a_pass", "-p", "no:cacheprovider")
+    r.assert_outcomes(passed=1, xfailed=1)
+    # a broken scenario is a collection error naming file and line
+    (d / "d_broken.yaml").write_text("name: d\nsystem: closed_loop\nstop_time: -1 s\n")
+    r = pytester.runpytest_inprocess("-p", "no:cacheprovider")
+    assert "d_broken.yaml:3" in r.stdout.str()
+    assert r.ret != 0

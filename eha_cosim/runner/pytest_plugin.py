@@ -138,3 +138,8 @@ def pytest_pycollect_makeitem(collector, name, obj):
         out.append(ScenarioCollector.from_parent(collector, name=sc.name, scenario=sc,
                                                  path_=path, build=obj.build))
     return out
+
+
+def pytest_sessionfinish(session, exitstatus):
+    """Runs are cached per session: forget them when the session ends."""
+    _RUNS.clear()
