@@ -35,15 +35,16 @@ _DISPLAY = {  # SI unit of the value -> (display unit, factor)
 }
 
 
-def _value_unit(metric: str, signal: str, options=None) -> str | None:
-    """SI unit of a metric's value for this signal."""
+def _value_unit(metric: str, signal: str, options=None, units=None) -> str | None:
+    """SI unit of a metric's value for this signal (``units``: the result's units, for
+    variables the design.md table does not list)."""
     from ..results.channels import CHANNEL_SI_UNITS, VARIABLE_UNITS, channel_for_variable
     from ..scenario import METRICS
     kind = METRICS.get(metric, ("signal",))[0]
-    if kind in ("s", "Hz", "1"):
-        return kind
+    if kind not in ("signal", "signal/s", "speed"):
+        return kind          # the metric's own unit: "s", "Hz", "1", "rad/s", ...
     su = VARIABLE_UNITS.get(signal) or CHANNEL_SI_UNITS.get(signal) or \
-        CHANNEL_SI_UNITS.get(channel_for_variable(signal) or "")
+        CHANNEL_SI_UNITS.get(channel_for_variable(signal) or "") or (units or {}).get(signal)
     if su is None:
         return None
     diff = bool((options or {}).get("differentiate"))
@@ -93,14 +94,15 @@ _STATUS = {"pass": "pass", "fail": "FAIL", "known_miss": "known miss",
            "unexpected_pass": "UNEXPECTED PASS", "incomplete": "INCOMPLETE"}
 
 
-def format_checks(checks, scenario=None, *, prefix: str = "") -> str:
-    """A plain-text table: check, value, limit, status, source."""
+def format_checks(checks, scenario=None, *, prefix: str = "", units=None) -> str:
+    """A plain-text table: check, value, limit, status, source (``units``: SI units of
+    the signals, e.g. ``result.units``)."""
     opts = {}
     if scenario is not None:
         opts = {c.name: c.options for c in scenario.checks}
     rows = [("check", "value", "limit", "status", "source")]
     for c in checks:
-        unit = _value_unit(c["metric"], c["signal"], opts.get(c["name"]))
+        unit = _value_unit(c["metric"], c["signal"], opts.get(c["name"]), units)
         rows.append((prefix + c["name"], format_value(c.get("value"), unit),
                      _limit_text(c, unit), _STATUS.get(c.get("status"), str(c.get("status"))),
                      c.get("source") or ""))
@@ -147,7 +149,7 @@ def cmd_run(args) -> int:
     if not out.complete:
         print(f"  {s.get('message')}")
     if out.checks:
-        print(format_checks(out.checks, out.scenario))
+        print(format_checks(out.checks, out.scenario, units=out.result.units))
         n_ok = sum(1 for c in out.checks if c.get("ok"))
         print(f"{n_ok}/{len(out.checks)} checks acceptable")
     print(f"results: {out.out_dir}/")
@@ -210,7 +212,8 @@ def cmd_check(args) -> int:
         if not out.complete:
             print(f"  {s.get('message')}")
         if out.checks:
-            print(format_checks(out.checks, out.scenario, prefix=f"{s['scenario']}::"))
+            print(format_checks(out.checks, out.scenario, prefix=f"{s['scenario']}::",
+                                units=out.result.units))
         print()
         if not out.complete or n_bad:
             bad += 1
