@@ -1,0 +1,5 @@
+name: csv_extra_field
+system: closed_loop
+stop_time: 0.1 s
+inputs:
+  Controller.x_ref: {signal: table, file: ../csv/extra_field.csv, column: x_ref}

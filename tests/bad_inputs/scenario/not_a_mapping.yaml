@@ -1,0 +1,2 @@
+- name: not_a_mapping
+- system: closed_loop

@@ -1,0 +1,3 @@
+name: wrong_type_number
+system: closed_loop
+stop_time: fast
