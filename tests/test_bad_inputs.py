@@ -133,3 +133,196 @@ def test_debug_shows_the_traceback(tmp_path):
     proc = subprocess.run(argv, cwd=CORPUS, capture_output=True, text=True, timeout=120)
     assert proc.returncode != 0
     assert "Traceback" in proc.stderr and "InputError" in proc.stderr
+
+
+# ---------------------------------------------------------------------------------------
+# properties of the parsers behind the corpus (what tests/test_units.py, test_scenario.py,
+# test_csvio.py and test_signals.py do not already state): structure-aware inputs that
+# reach past the first check, and signals on any finite time.
+
+import math  # noqa: E402
+
+import numpy as np  # noqa: E402
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+from eha_cosim.errors import InputError  # noqa: E402
+
+UNIT_ATOMS = st.sampled_from(["m", "mm", "s", "ms", "rad", "rev", "rpm", "Hz", "kHz", "N", "Pa",
+                              "bar", "kg", "g", "l", "min", "deg", "%", "V", "A", "Ohm", "H",
+                              "2", "3", "-1", "^", "^-", "99999", ".", "·", "*", " ", "/", "(",
+                              ")", "²", "µ", "u", "da", "x", "", "1e400", "0"])
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(UNIT_ATOMS, max_size=12).map("".join))
+def test_property_unit_grammar_only_input_error(unit):
+    from eha_cosim.units import parse_quantity, parse_unit
+    try:
+        factor, _ = parse_unit(unit)
+    except InputError as e:
+        assert str(e)
+    else:
+        assert math.isfinite(factor) and factor > 0, (unit, factor)
+    try:
+        v = parse_quantity(f"1.5 {unit}")
+    except InputError:
+        return
+    assert math.isfinite(v)
+
+
+_VALID = {
+    "name": "p", "system": "closed_loop", "stop_time": "0.1 s", "start_time": "0 s",
+    "parameters": {"LoadBench.J_load": "0.32 kg.m2", "Controller.Kp": 45000},
+    "inputs": {"Controller.x_ref": {"signal": "step", "time": "0.05 s", "height": "20 mm"},
+               "LoadBench.T_ext": "0 N.m"},
+    "master": {"algorithm": "gauss-seidel", "step": "1e-4 s", "step_multiples": {"Controller": 10}},
+    "record": ["LoadBench.x", "Hydraulics.p_a"],
+    "checks": [{"metric": "rise_time", "signal": "x", "max": "120 ms", "band": "10-90 %"},
+               {"metric": "overshoot", "signal": "x", "near": "5 %", "tol": "10 %"}],
+}
+
+
+def _paths(node, prefix=()):
+    yield prefix
+    if isinstance(node, dict):
+        for k, v in node.items():
+            yield from _paths(v, prefix + (k,))
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            yield from _paths(v, prefix + (i,))
+
+
+_PATHS = [p for p in _paths(_VALID) if p]
+_ANY = st.recursive(
+    st.one_of(st.none(), st.booleans(), st.integers(-10**20, 10**20),
+              st.floats(allow_nan=True, allow_infinity=True),
+              st.sampled_from(["", "-1 s", "1e400 s", "nan", "inf mm", "0", "10 %", "20 mm",
+                               "3000 rpm", "36 bar", "jacobi", "table", "step", "x", "fast",
+                               "LoadBench.x", "Nope.x", "[", "{a: 1}", "1e-300 s", "-0 s"]),
+              st.text(max_size=10)),
+    lambda inner: st.one_of(st.lists(inner, max_size=3),
+                            st.dictionaries(st.sampled_from(["signal", "height", "step", "x",
+                                                             "metric", "max", "junk"]),
+                                            inner, max_size=3)),
+    max_leaves=6)
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.sampled_from(_PATHS), _ANY, st.booleans())
+def test_property_mutated_scenario_only_input_error(path, value, delete):
+    """A valid scenario with one value replaced (or one key removed) loads or raises an
+    InputError that names the file and a line."""
+    import copy
+    import yaml as _yaml
+    from eha_cosim.scenario import parse_scenario
+    doc = copy.deepcopy(_VALID)
+    node = doc
+    for k in path[:-1]:
+        node = node[k]
+    if delete and isinstance(node, dict):
+        del node[path[-1]]
+    else:
+        node[path[-1]] = value
+    text = _yaml.safe_dump(doc, allow_unicode=True, sort_keys=False)
+    try:
+        sc = parse_scenario(text, path="mut.yaml")
+    except InputError as e:
+        assert e.file == "mut.yaml" and e.line is not None and e.line >= 1, repr(e)
+        return
+    assert sc.stop_time > sc.start_time >= 0
+    t = np.linspace(sc.start_time, sc.stop_time, 17)
+    for s in sc.inputs.values():
+        assert np.all(np.isfinite(s(t)))
+
+
+_NUM = st.one_of(st.floats(min_value=-1e6, max_value=1e6, allow_nan=False),
+                 st.sampled_from([0.0, 1e-300, -1e-300, 1e-9]))
+_FIELD = st.one_of(_NUM.map(repr), st.sampled_from(["", "nan", "NaN", "inf", "-inf", "1e400",
+                                                    "abc", " 1 ", "1,5", "0x10", "1e-400"]))
+
+
+@st.composite
+def _csv_texts(draw):
+    cols = draw(st.lists(st.sampled_from(["x[mm]", "x_ref[mm]", "p_a[bar]", "w[rpm]", "w[Hz]",
+                                          "x[s]", "y", "y[furlong]", "time[s]", "T_ext[N.m]",
+                                          "v[mm/s]", "x", ""]), min_size=0, max_size=4))
+    tcol = draw(st.sampled_from(["time[s]", "time[ms]", "time", "time[m]", "t[s]"]))
+    head = [tcol] + cols
+    if draw(st.booleans()):
+        draw(st.randoms()).shuffle(head)
+    sep = draw(st.sampled_from([",", ";", "\t"]))
+    n = draw(st.integers(0, 8))
+    t = 0.0
+    lines = ["# measured " + draw(st.text(max_size=5).filter(lambda s: "\n" not in s and "\r" not in s))] \
+        if draw(st.booleans()) else []
+    lines.append(sep.join(head))
+    for _ in range(n):
+        t += draw(st.sampled_from([0.001, 0.0, -0.001, 1e-12, 1.0]))
+        row = [repr(t)] + [draw(_FIELD) if draw(st.integers(0, 9)) == 0 else draw(_NUM.map(repr))
+                           for _ in cols]
+        if draw(st.integers(0, 19)) == 0:
+            row.append("7")
+        lines.append(sep.join(row))
+    if draw(st.booleans()):
+        lines.append("")
+    return "\n".join(lines)
+
+
+@settings(max_examples=400, deadline=None)
+@given(_csv_texts(), st.sampled_from([(), ("x",), ("p_a", "w")]))
+def test_property_structured_csv_only_input_error(text, required):
+    """Header-and-rows CSVs with the faults of the format: only InputError, naming the
+    file; a file that reads has increasing time and finite SI values."""
+    from eha_cosim.results.csvio import parse_csv_text
+    try:
+        r = parse_csv_text(text, "m.csv", required)
+    except InputError as e:
+        assert e.file == "m.csv", repr(e)
+        return
+    assert r.time.size >= 1 and np.all(np.diff(r.time) > 0)
+    for name in r.signals:
+        assert np.all(np.isfinite(r[name])), name
+    for name in required:
+        assert r.resolve(name) is not None
+
+
+_QTY = st.one_of(st.floats(min_value=-1e4, max_value=1e4, allow_nan=False),
+                 st.sampled_from(["1 s", "0.1 ms", "2 mm", "-3 mm", "5 Hz", "0.01 Hz", "1 kHz",
+                                  "50 %", "1 %", "90 deg", "-1 s", "1e-9 s", "0 s", "3 V"]))
+
+
+@st.composite
+def _signal_specs(draw):
+    kind = draw(st.sampled_from(["constant", "step", "ramp", "square", "sine", "chirp"]))
+    keys = {"constant": ["value"], "step": ["height", "time", "offset"],
+            "ramp": ["height", "duration", "slope", "start", "offset"],
+            "square": ["amplitude", "frequency", "offset", "start", "duty", "stop"],
+            "sine": ["amplitude", "frequency", "offset", "start", "phase", "stop"],
+            "chirp": ["amplitude", "f0", "f1", "duration", "start", "offset", "method"]}[kind]
+    d = {"signal": kind}
+    for k in keys:
+        if draw(st.integers(0, 4)):  # mostly present, so most specs are valid
+            d[k] = draw(st.sampled_from(["linear", "log", "logarithmic"])) if k == "method" \
+                else draw(_QTY)
+    return d
+
+
+@settings(max_examples=500, deadline=None)
+@given(_signal_specs(), st.one_of(st.none(), st.just("m")),
+       st.lists(st.floats(min_value=-1e9, max_value=1e9, allow_nan=False), min_size=1,
+                max_size=20))
+def test_property_signals_finite_on_any_finite_time(spec, unit, times):
+    """Every signal that builds is finite at every finite time, as an array and as a
+    float, and the two agree."""
+    from eha_cosim.scenario import make_signal
+    try:
+        s = make_signal(spec, unit=unit)
+    except InputError:
+        return
+    t = np.array(sorted(times))
+    v = s(t)
+    assert v.shape == t.shape and np.all(np.isfinite(v)), (spec, t[~np.isfinite(v)])
+    for ti, vi in zip(t[:3], v[:3]):
+        x = s(float(ti))
+        assert isinstance(x, float) and math.isfinite(x)
+        assert x == pytest.approx(vi, rel=1e-9, abs=1e-9 * max(1.0, abs(vi)))
