@@ -3,9 +3,10 @@ about: >-
   Closed-loop frequency response of the actuator alone: a +-3 mm position chirp from
   0.1 to 10 Hz around mid stroke, K_p = 45000 rad/s/m (thesis §4.2.2.1; Table 3:
   10 Hz at -3 dB or -90 deg). The thesis sweeps in 40 s; this sweep takes 10 s because
-  the figure measured does not change: the response at 10 Hz is +2.17 dB / -78.3 deg
-  with 40 s and +1.96 dB / -78.9 deg with 10 s (co-simulation, 1e-4 s), and the sweep
-  runs in 1.5 s instead of 7 s. The magnitude does not fall to -3 dB (nor the phase to
+  the figure measured does not change: the response at 10 Hz is +1.53 dB / -75.7 deg
+  with 40 s and +1.34 dB / -76.2 deg with 10 s (co-simulation, 1e-4 s; the monolithic
+  FMU with 40 s: +1.59 dB / -76.0 deg), and the sweep
+  runs in about 1 s instead of about 6 s. The magnitude does not fall to -3 dB (nor the phase to
   -90 deg) below 10 Hz, so the swept band holds no crossing to compute; the check is
   the response amplitude over the last 0.4 s of the sweep (9.6-10 Hz).
 system: closed_loop

@@ -3,9 +3,9 @@ about: >-
   Closed-loop frequency response with the 0.32 kg.m2 inertia: a +-4 mm position chirp
   from 0.1 to 15 Hz around mid stroke, K_p = 45000 rad/s/m (thesis §4.2.2.2 frequency
   response: -3 dB at 10.8 Hz, -90 deg at 9.9 Hz). The thesis sweeps in 60 s; this sweep
-  takes 15 s because the figures measured do not change: -3 dB at 13.94 / 13.89 Hz and
-  -90 deg at 9.38 / 9.39 Hz with 60 s / 15 s (co-simulation, 1e-4 s), 2.3 s of run
-  time instead of 10 s.
+  takes 15 s because the figures measured do not change: -3 dB at 13.93 / 13.88 Hz and
+  -90 deg at 9.68 / 9.68 Hz with 60 s / 15 s (co-simulation, 1e-4 s; the monolithic
+  FMU with 60 s: 13.93 Hz, 9.64 Hz), about 1.5 s of run time instead of 7 s.
 system: closed_loop
 parameters:
   LoadBench.J_load: 0.32 kg.m2
@@ -23,7 +23,7 @@ checks:
   - {name: bandwidth_3db, metric: bandwidth_3db, signal: x, reference: Controller.x_ref,
      near: 10.8 Hz, tol: 10 %, source: "thesis §4.2.2.2 (frequency response with inertia: -3 dB at 10.8 Hz)",
      known_miss: "the model's closed-loop resonance is less damped than the bench's
-       (+3.6 dB near 10 Hz), so the magnitude falls to -3 dB only at about 14 Hz; the
+       (about +3.5 dB near 9 Hz), so the magnitude falls to -3 dB only at about 14 Hz; the
        thesis also finds that the phase matches and the magnitude differs, and names the
        bulk modulus (entrained air), friction and structural compliance (ch. 5)"}
   - {name: bandwidth_req, metric: bandwidth_3db, signal: x, reference: Controller.x_ref, min: 10 Hz,

@@ -30,8 +30,8 @@ checks:
      # absolute 0.01 mm: the figure is at the LVDT's noise level (about 3 µm, §3.6)
   - {name: settling_time_fig85, metric: settling_time, signal: x, band: 1 %, near: 58 ms, tol: 25 %,
      source: "thesis §4.2.2.2, Fig. 85 (settling 58 ms)",
-     known_miss: "the model overshoots (about 7 %) and rings on the 145 kg oil-column mode, so it
-       enters the 1 % band only after about 0.16-0.23 s; the measurement undershoots instead
+     known_miss: "the model overshoots (about 5.5 %) and rings on the 145 kg oil-column mode, so it
+       enters the 1 % band only after about 0.165 s; the measurement undershoots instead
        (thesis: 'measurement undershoots where the model overshoots'), which the thesis
        attributes to bulk modulus, friction and structural effects the nominal model lacks"}
   # the requirements (Table 3)
