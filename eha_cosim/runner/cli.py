@@ -127,6 +127,9 @@ def _progress(label: str, quiet: bool):
 
 
 def cmd_run(args) -> int:
+    if str(args.scenario).lower().endswith((".ssp", ".ssd")):  # SSP import: eha_cosim.exchange
+        from ..exchange.ssp import cmd_run_ssp
+        return cmd_run_ssp(args)
     from .core import parse_assignment, run_scenario
     overrides = dict(parse_assignment(s) for s in (args.set or []))
     bar = _progress(Path(args.scenario).stem, args.quiet)

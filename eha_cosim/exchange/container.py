@@ -1,0 +1,227 @@
+"""``eha-cosim export-fmu``: the coupled system of a scenario as one container FMU.
+
+    eha-cosim export-fmu scenarios/step_inertia.yaml out/StepInertia.fmu
+
+Built with fmpy's container FMU (``fmpy.container_fmu``: a prebuilt FMI 2.0/3.0 shared
+library that loads the nested FMUs from ``resources/<name>/`` and couples them as
+``resources/container.json`` says). We write the configuration with fmpy's own
+:class:`~fmpy.container_fmu.config.Configuration` / ``create_container_fmu``.
+
+What the container does (read in fmpy's sources, native/container-fmu): every
+``fixedStepSize`` it calls ``doStep(t, h)`` on every component, then copies each
+connection's source output to its destination input, in the order of the connections
+(a Jacobi exchange; with no output of ours depending directly on a coupled input the
+order does not matter). A container ``doStep(t, H)`` runs ``H / fixedStepSize`` such
+steps, so communication steps must be multiples of the fixed step. Before
+``exitInitializationMode`` the connections are copied once (initial outputs reach the
+inputs, e.g. ``LoadBench.x_start`` reaches ``Controller.x_meas``). All components run
+at the fixed step: the scenario's ``step_multiples`` cannot be expressed (the
+Controller FMU samples itself at ``Ts`` anyway); the equivalent master run is
+:class:`~eha_cosim.master.Jacobi` at the same step with no step multiples.
+
+The container's variables (FMI 2.0, value reference 0 = time as the container requires):
+the scenario's driven inputs and every recorded output under their scenario names
+(``Controller.x_ref``, ``LoadBench.x``, ...), and the scenario's parameters as
+parameters whose start values are the scenario's values (so the container reproduces
+the scenario with no start values given, and an importer can still change them).
+"""
+from __future__ import annotations
+
+import shutil
+import tempfile
+import uuid
+from pathlib import Path
+
+from ..errors import InputError
+
+__all__ = ["export_container_fmu", "container_system", "CONTAINER_DEFAULT_OUTPUTS"]
+
+#: outputs the container exposes besides the scenario's record list (when the system has them)
+CONTAINER_DEFAULT_OUTPUTS = (
+    "LoadBench.x", "LoadBench.x_lvdt", "LoadBench.v", "LoadBench.F_ex", "Controller.u_cmd",
+    "Servomotor.w", "Servomotor.i", "Hydraulics.p_a", "Hydraulics.p_b", "Hydraulics.p_acc",
+    "Hydraulics.F_hyd", "Hydraulics.T_pump",
+)
+
+
+def export_container_fmu(scenario, out_path, *, step: float | None = None, fmu_overrides=None,
+                         outputs=None, model_name: str | None = None, parallel: bool = False) -> Path:
+    """Write the scenario's co-simulation system as a container FMU (FMI 2.0 CS)."""
+    import attrs
+    from fmpy import read_model_description
+    from fmpy.container_fmu.cli import create_container_fmu
+    from fmpy.container_fmu.config import Component, Configuration, Connection
+    from fmpy.model_description import CoSimulation, DefaultExperiment, ModelDescription, ModelVariable
+    from ..runner.core import DEFAULT_STEP, build_system
+    from ..scenario import Scenario, load_scenario
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sysd = build_system(sc, fmu_overrides=fmu_overrides)
+    if sysd.monolithic:
+        raise InputError("export-fmu: the system is already one FMU", str(sc.path) if sc.path else None)
+    h = float(step if step is not None else (sc.master.step if sc.master.step is not None else DEFAULT_STEP))
+    out_path = Path(out_path)
+    name = model_name or out_path.stem
+    work = Path(tempfile.mkdtemp(prefix="eha_container_"))
+    try:
+        comps = {}
+        mds = {}
+        for f, path in sysd.fmus.items():
+            # the container looks for resources/<file stem>/: give each component its own name
+            dst = work / "src" / f"{f}.fmu"
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(path, dst)
+            mds[f] = read_model_description(str(dst), validate=False)
+            comps[f] = Component(name=f, filename=dst, modelDescription=mds[f])
+        var = {f: {v.name: v for v in md.modelVariables} for f, md in mds.items()}
+        # connections: reverse Gauss-Seidel order (sources read before the FMU they feed)
+        order = list(reversed(sysd.gauss_seidel_order()))
+        conns = []
+        for f in order:
+            for c in sysd.connections:
+                if c.src_fmu == f:
+                    # fmpy's write_configuration copies the connector's type as is; the container
+                    # expects FMI 3 type names (Float64) also for FMI 2 components ("Real")
+                    sv = attrs.evolve(var[c.src_fmu][c.src_var], type="Float64")
+                    dv = attrs.evolve(var[c.dst_fmu][c.dst_var], type="Float64")
+                    conns.append(Connection(startElement=comps[c.src_fmu], startConnectors=[sv],
+                                            endElement=comps[c.dst_fmu], endConnectors=[dv]))
+        token = "{" + str(uuid.uuid4()) + "}"
+        mvs = [ModelVariable(name="time", type="Real", causality="independent", variability="continuous",
+                             description="simulation time")]
+        mappings = {}
+
+        def add(ext, causality, start=None, variability=None):
+            f, v = sysd.resolve(ext)
+            src = var[f][v]
+            mv = ModelVariable(name=ext, type="Real" if src.type in ("Real", "Float64") else src.type,
+                               causality=causality, variability=variability or
+                               ("fixed" if causality == "parameter" else "continuous"),
+                               description=src.description)
+            mv.unit = sysd.info(f).unit(v)
+            if causality == "parameter":
+                mv.initial = "exact"
+            if start is not None:
+                mv.start = str(start) if not isinstance(start, bool) else ("true" if start else "false")
+            elif causality in ("input", "parameter") and src.start is not None:
+                mv.start = str(src.start)
+            mvs.append(mv)
+            mappings[mv] = [(comps[f], src)]
+
+        for k, sig in sc.inputs.items():
+            add(k, "input", start=float(sig(sc.start_time)))
+        for k, val in sc.parameters.items():
+            f, v, mv = sysd.check_name(k, "parameter")
+            if mv.causality == "input":
+                continue
+            add(k, "parameter", start=val)
+        want = list(outputs) if outputs is not None else list(CONTAINER_DEFAULT_OUTPUTS) + list(sc.record)
+        seen = {m.name for m in mvs}
+        for k in want:
+            if k in seen:
+                continue
+            try:
+                f, v = sysd.resolve(k)
+            except InputError:
+                continue
+            src = var.get(f, {}).get(v)
+            if src is None or src.causality != "output":
+                continue
+            add(k, "output")
+            seen.add(k)
+        md = ModelDescription(fmiVersion="2.0", modelName=name, instantiationToken=token,
+                              generationTool="eha-cosim export-fmu (fmpy container FMU)",
+                              description=f"container FMU of scenario '{sc.name}': {', '.join(sysd.fmus)} "
+                                          f"coupled every {h:g} s (Jacobi)",
+                              variableNamingConvention="flat")
+        md.coSimulation = CoSimulation(modelIdentifier="container_fmu")
+        md.coSimulation.canHandleVariableCommunicationStepSize = True
+        md.coSimulation.fixedInternalStepSize = h
+        md.defaultExperiment = DefaultExperiment(startTime=str(sc.start_time), stopTime=str(sc.stop_time),
+                                                 stepSize=str(h))
+        md.modelVariables = mvs
+        cfg = Configuration(parallelDoStep=parallel, modelDescription=md, components=list(comps.values()),
+                            connections=conns, variableMappings=mappings)
+        unzip = work / "unzip"
+        unzip.mkdir()
+        tmp_fmu = work / "out.fmu"
+        create_container_fmu(cfg, unzip, tmp_fmu)
+        # direct feedthrough of the container: output <- driven input of the same FMU
+        ft = {}
+        for m in mvs:
+            if m.causality != "output":
+                continue
+            f, v = sysd.resolve(m.name)
+            ft[m.name] = [k for k in sc.inputs if sysd.resolve(k)[0] == f
+                          and sysd.info(f).feedthrough(v, [sysd.resolve(k)[1]])]
+        _write_fmi2_md(tmp_fmu, md, mvs, ft)
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        shutil.move(str(tmp_fmu), out_path)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return out_path
+
+
+def _write_fmi2_md(fmu: Path, md, mvs, feedthrough: dict):
+    """Replace the modelDescription.xml fmpy wrote (its FMI 2.0 writer puts no units or
+    start values in ``<Real>`` and no ModelStructure) by a complete one; value references
+    stay the container's (0 = time, then the variables in order)."""
+    import zipfile
+    from lxml import etree
+    with zipfile.ZipFile(fmu) as z:
+        items = {n: z.read(n) for n in z.namelist()}
+    cs = md.coSimulation
+    root = etree.Element("fmiModelDescription", fmiVersion="2.0", modelName=md.modelName,
+                         guid=md.instantiationToken, description=md.description or "",
+                         generationTool=md.generationTool or "", variableNamingConvention="flat",
+                         numberOfEventIndicators="0")
+    etree.SubElement(root, "CoSimulation", modelIdentifier=cs.modelIdentifier,
+                     canHandleVariableCommunicationStepSize="true", canNotUseMemoryManagementFunctions="true")
+    units = sorted({m.unit for m in mvs if m.unit})
+    if units:
+        ud = etree.SubElement(root, "UnitDefinitions")
+        for u in units:
+            etree.SubElement(ud, "Unit", name=u)
+    de = md.defaultExperiment
+    etree.SubElement(root, "DefaultExperiment", startTime=str(de.startTime), stopTime=str(de.stopTime),
+                     stepSize=str(de.stepSize))
+    mvx = etree.SubElement(root, "ModelVariables")
+    index = {}
+    for i, m in enumerate(mvs):
+        sv = etree.SubElement(mvx, "ScalarVariable", name=m.name, valueReference=str(i))
+        if m.description:
+            sv.set("description", m.description)
+        sv.set("causality", m.causality)
+        sv.set("variability", m.variability)
+        if m.causality == "parameter":
+            sv.set("initial", "exact")
+        r = etree.SubElement(sv, m.type if m.type in ("Real", "Integer", "Boolean", "String") else "Real")
+        if m.unit:
+            r.set("unit", m.unit)
+        if m.start is not None and m.causality in ("input", "parameter"):
+            r.set("start", str(m.start))
+        index[m.name] = i + 1
+    ms = etree.SubElement(root, "ModelStructure")
+    outs = [m for m in mvs if m.causality == "output"]
+    if outs:
+        o = etree.SubElement(ms, "Outputs")
+        iu = etree.SubElement(ms, "InitialUnknowns")
+        for m in outs:
+            deps = " ".join(str(index[d]) for d in feedthrough.get(m.name, ()) if d in index)
+            etree.SubElement(o, "Unknown", index=str(index[m.name]), dependencies=deps)
+            etree.SubElement(iu, "Unknown", index=str(index[m.name]))
+    items["modelDescription.xml"] = etree.tostring(root, xml_declaration=True, encoding="UTF-8",
+                                                   pretty_print=True)
+    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        for n, data in items.items():
+            z.writestr(n, data)
+
+
+def container_system(fmu_path, scenario=None):
+    """A one-FMU master system for a container FMU (its variables already carry the
+    scenario's names: ``LoadBench.x`` -> ``Container.LoadBench.x``)."""
+    from ..master.system import SystemDescription
+    from fmpy import read_model_description
+    md = read_model_description(str(fmu_path), validate=False)
+    nm = {v.name: f"Container.{v.name}" for v in md.modelVariables if "." in v.name}
+    return SystemDescription({"Container": Path(fmu_path)}, [], name=f"container:{Path(fmu_path).stem}",
+                             name_map=nm, monolithic=True)
