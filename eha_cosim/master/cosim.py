@@ -383,6 +383,21 @@ class CoSimulation:
             return f, v, f"{f}.{v} (input)"
         return f, v, f"{f}.{v}"
 
+    def _nonfinite(self, t, e):
+        """When an FMU refused a value (fmi2SetReal error), the non-finite output that was
+        being passed on, as a 'diverged' failure naming its source FMU and variable."""
+        if not e.function.startswith(("fmi2SetReal", "fmi3SetFloat64")):
+            return None
+        bad = [i for i in np.flatnonzero(~np.isfinite(self.vals)) if self._names[i][2] == "out"]
+        if not bad:
+            return None
+        c = int(bad[0])
+        val = float(self.vals[c])
+        f, v, desc = self._describe(c)
+        return {"kind": "diverged", "fmu": f, "variable": v, "time": float(t), "value": val,
+                "message": f"diverged at t = {t:.6g} s: {desc} = {val:g} is not finite "
+                           f"({e.fmu} refused it: {e})", "log": e.log}
+
     # --- the run ------------------------------------------------------------------------
     def run(self) -> CoSimResult:
         wall0 = _time.perf_counter()
@@ -577,7 +592,7 @@ class CoSimulation:
             if failure is None and kernel is None:
                 failure = flush()
         except FMUCallError as e:
-            pend = flush()
+            pend = flush() or self._nonfinite(e.time, e)
             failure = pend or {"kind": "error", "fmu": e.fmu, "variable": None, "time": e.time,
                                "value": None, "function": e.function, "message": str(e), "log": e.log}
         finally:
@@ -678,7 +693,7 @@ class CoSimulation:
             p = self.slow[i - 1000] if i >= 1000 else self.fast[i]
             fn = ["fmi2SetReal", "fmi2GetReal", "fmi2DoStep"][fail[2]]
             e = FMUCallError(p.name, fn, fail[3], float(tg[n]), p.slave.log)
-            failure = {"kind": "error", "fmu": e.fmu, "variable": None, "time": e.time, "value": None,
+            failure = self._nonfinite(e.time, e) or {"kind": "error", "fmu": e.fmu, "variable": None, "time": e.time, "value": None,
                        "function": fn, "message": str(e), "log": e.log}
             nrow = n + 1
         return n, failure, nrow

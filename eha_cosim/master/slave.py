@@ -60,6 +60,32 @@ def _load_problem(info: FMUInfo, exc: Exception) -> str:
         (f" ({tail.strip()})" if tail.strip() else "")
 
 
+# fmpy's native logger proxy (which formats the variadic message) keeps ONE logger for
+# the process, so every FMU's callback must go to the same Python function; it routes each
+# message to its Slave's log by the componentEnvironment each instance is given.
+_LOGS: dict[int, deque] = {}
+_LOG_IDS = iter(range(1, 1 << 62))
+_LOG_CALLBACK = None
+
+
+def _route_log(env, instance, status, category, message):
+    try:
+        log = _LOGS.get(env or 0)
+        if log is not None:
+            label = FMUCallError.LABELS[status] if 0 <= status < 6 else str(status)
+            log.append(f"[{label}] {message.decode('utf-8', 'replace') if message else ''}")
+    except Exception:
+        pass
+
+
+def _log_callback():
+    global _LOG_CALLBACK
+    if _LOG_CALLBACK is None:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+        _LOG_CALLBACK = fmi2CallbackLoggerTYPE(_route_log)
+    return _LOG_CALLBACK
+
+
 class Slave:
     """A loaded, instantiated FMU (FMI 2.0 or 3.0 co-simulation)."""
 
@@ -122,9 +148,12 @@ class Slave:
         else:
             from fmpy import calloc, free
             from fmpy.fmi2 import (fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                                   fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+                                   fmi2CallbackFunctions)
             cb = fmi2CallbackFunctions()
-            cb.logger = fmi2CallbackLoggerTYPE(self._logger2)
+            self._log_id = next(_LOG_IDS)
+            _LOGS[self._log_id] = self.log
+            cb.logger = _log_callback()
+            cb.componentEnvironment = self._log_id
             cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
             cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
             try:
@@ -273,6 +302,7 @@ class Slave:
                     pass
         finally:
             self.fmu = None
+            _LOGS.pop(getattr(self, "_log_id", None), None)
             if self.unzipdir:
                 shutil.rmtree(self.unzipdir, ignore_errors=True)
                 self.unzipdir = None
