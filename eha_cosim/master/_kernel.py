@@ -26,7 +26,7 @@ typedef int (*doS_t)(void*, double, double, int);
 
 typedef struct {
     void *comp; void *set; void *get; void *step;
-    int multiple; int can_var;
+    int multiple; int can_var; int read_after;
     int nw; const unsigned *wvr; int woff;
     int nr; const unsigned *rvr; int roff;
     int nplain; const int *plain_d; const int *plain_s;
@@ -66,10 +66,12 @@ int eha_run(int mode, int nfast, const KFmu *fast, int nslow, const KFmu *slow,
             const KFmu *f = &slow[i];
             if (n % f->multiple) continue;
             for (int k = 0; k < f->nplain; k++) v[f->plain_d[k]] = v[f->plain_s[k]];
-            CALLSET(f, 1000 + i, 0); CALLGET(f, 1000 + i);
+            CALLSET(f, 1000 + i, 0);
+            if (!f->read_after) CALLGET(f, 1000 + i);
             double hs = f->multiple * h;
             if (t + hs > t1 + 1e-9 * h && f->can_var) hs = t1 - t;
             CALLSTEP(f, 1000 + i, t, hs);
+            if (f->read_after) CALLGET(f, 1000 + i);
         }
         if (mode == 0) {
             for (int i = 0; i < nfast; i++) { cp(v, &fast[i], r, y0); CALLSET(&fast[i], i, 0); }
@@ -97,7 +99,7 @@ int eha_run(int mode, int nfast, const KFmu *fast, int nslow, const KFmu *slow,
 
 class KFmu(ctypes.Structure):
     _fields_ = [("comp", c_void_p), ("set", c_void_p), ("get", c_void_p), ("step", c_void_p),
-                ("multiple", c_int), ("can_var", c_int),
+                ("multiple", c_int), ("can_var", c_int), ("read_after", c_int),
                 ("nw", c_int), ("wvr", POINTER(c_uint)), ("woff", c_int),
                 ("nr", c_int), ("rvr", POINTER(c_uint)), ("roff", c_int),
                 ("nplain", c_int), ("plain_d", POINTER(c_int)), ("plain_s", POINTER(c_int)),
@@ -159,6 +161,7 @@ def kfmu(p, plain, stale) -> KFmu:
     k.step = ctypes.cast(s._do, c_void_p).value
     k.multiple = p.multiple
     k.can_var = int(p.info.capability("canHandleVariableCommunicationStepSize"))
+    k.read_after = int(getattr(p, "read_after", 0))
     k.nw, k.woff = p.wr[1], p.i_off
     k.wvr = ctypes.cast(p.wr[0], POINTER(c_uint))
     k.nr, k.roff = p.rd[1], p.o_off

@@ -285,6 +285,8 @@ class CoSimulation:
         self.instant, self.loops = sysd.instant_order()
         self.fast = [plans[f] for f in order if plans[f].multiple == 1]
         self.slow = [plans[f] for f in self.instant if plans[f].multiple > 1]
+        for p in self.slow:
+            p.read_after = not p.info.has_feedthrough()
         fast_names = {p.name for p in self.fast}
         done = set()
         for p in self.fast:
@@ -499,13 +501,19 @@ class CoSimulation:
                 p.slave.enter_initialization()
             order = [plans[f] for f in self.instant]
             passes = 10 if self.loops else 1
-            for _ in range(passes):
+            # before exitInitializationMode: propagate until the values settle, so that an
+            # FMU without direct feedthrough that samples its inputs at exit (a discrete
+            # controller) sees its sources' start outputs, not their declared start values
+            for _ in range(max(passes, len(order) + 1)):
+                before = self.vals.copy()
                 for p in order:
                     mv = self._mv
                     for d, s, sf in p.pairs:
                         mv[d] = mv[s]
                     p.slave.set_real(p.wr, t0)
                     p.slave.get_real(p.rd_src, t0)
+                if np.array_equal(before, self.vals):
+                    break
             for p in plans.values():
                 p.slave.exit_initialization()
             for _ in range(passes):
@@ -552,18 +560,23 @@ class CoSimulation:
                         hn = t1 - t
                 if self.extrapolation and have_hist:
                     self._ratio = 0.5 * hn / h_prev
-                # sampled (slower) FMUs: inputs at t, outputs at t, then doStep(t, k*h)
+                # sampled (slower) FMUs: inputs at t; outputs at t (direct feedthrough) or
+                # after doStep(t, k*h) (no feedthrough: a sampled controller's sample at t is
+                # taken inside doStep and held over [t, t+k*h), as in the monolithic model)
                 for p in slow:
                     if n % p.multiple == 0:
                         for d, s, sf in p.pairs:
                             mvv[d] = mvv[s]
                         p.slave.set_real(p.wr, t)
-                        p.slave.get_real(p.rd, t)
+                        if not p.read_after:
+                            p.slave.get_real(p.rd, t)
                         hs = p.multiple * h
                         if t + hs > t1 + 1e-9 * h and p.info.capability("canHandleVariableCommunicationStepSize"):
                             hs = t1 - t
                         self._current = (p.name, t)
                         p.slave.do_step(t, hs)
+                        if p.read_after:
+                            p.slave.get_real(p.rd, t + hs)
                 rep = algo.step(self, t, hn)
                 if not rep.accepted:
                     rejects += 1
