@@ -27,6 +27,7 @@ WRAPPER_SOURCES = ["fmi2_wrapper.c", "solver.c"]
 WRAPPER_HEADERS = ["eha_model.h", "solver.h"]
 GENERATED = ["model_funcs.c", "model_funcs.h", "model_data.h"]
 CFLAGS = ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-std=c99"]
+CODEGEN_OPTIONS = {"cse": True}
 SOLVER_SETTINGS = [  # name, default, unit, description (order = EHA_SOLVER_* in eha_model.h)
     ("solver.rtol", 1e-6, "1", "relative tolerance of the embedded Rosenbrock 2(3) solver"),
     ("solver.atol", 1e-6, "1", "absolute tolerance as a fraction of each state's nominal value"),
@@ -74,16 +75,24 @@ def _functions(cm):
     args = [cm.t, cm.x, cm.u, cm.p, cm.z, cm.d]
     names = ["t", "x", "u", "p", "z", "d"]
     jac = ca.densify(ca.jacobian(cm.xdot, cm.x)) if cm.x.numel() else ca.SX(0, 0)
+    # CODEGEN_OPTIONS: common-subexpression elimination; the flattened equations repeat
+    # the same terms (table interpolation, saturations) many times
+    o = CODEGEN_OPTIONS
     return [
-        ca.Function("eha_ode", args, [cm.xdot], names, ["xdot"]),
-        ca.Function("eha_jac", args, [jac], names, ["J"]),
-        ca.Function("eha_out", args, [cm.y], names, ["y"]),
-        ca.Function("eha_dly", args, [cm.dly], names, ["e"]),
-        ca.Function("eha_disc", args, [cm.disc], names, ["zn"]),
-        ca.Function("eha_init", [cm.t, cm.u, cm.p], [cm.x0, cm.z0], ["t", "u", "p"], ["x0", "z0"]),
+        ca.Function("eha_ode", args, [cm.xdot], names, ["xdot"], o),
+        ca.Function("eha_jac", args, [jac], names, ["J"], o),
+        ca.Function("eha_out", args, [cm.y], names, ["y"], o),
+        ca.Function("eha_dly", args, [cm.dly], names, ["e"], o),
+        ca.Function("eha_disc", args, [cm.disc], names, ["zn"], o),
+        ca.Function("eha_init", [cm.t, cm.u, cm.p], [cm.x0, cm.z0], ["t", "u", "p"], ["x0", "z0"], o),
         ca.Function("eha_par", [cm.p], [cm.tau, cm.clk if cm.clk.numel() else ca.SX.zeros(2)],
-                    ["p"], ["tau", "clk"]),
+                    ["p"], ["tau", "clk"], o),
     ]
+
+
+def ode_time_dependent(cm) -> bool:
+    """Does xdot depend on t explicitly? (No: the solver skips its df/dt difference.)"""
+    return bool(cm.x.numel()) and bool(cm.t.numel()) and bool(ca.depends_on(cm.xdot, cm.t))
 
 
 def variables(cm):
@@ -136,7 +145,8 @@ def model_data_h(cm, model_identifier, guid, variables_):
              f"#define EHA_NX {cm.x.numel()}", f"#define EHA_NU {cm.u.numel()}",
              f"#define EHA_NP {cm.p.numel()}", f"#define EHA_NZ {cm.z.numel()}",
              f"#define EHA_ND {cm.d.numel()}", f"#define EHA_NY {cm.y.numel()}",
-             f"#define EHA_NVARS {len(variables_)}", ""]
+             f"#define EHA_NVARS {len(variables_)}",
+             f"#define EHA_ODE_TIME_DEPENDENT {int(ode_time_dependent(cm))}", ""]
     src = "\n".join(lines)
     src += _c_array("eha_p_start", [v.start for v in cm.params])
     src += _c_array("eha_u_start", [v.start for v in cm.inputs])
@@ -268,7 +278,7 @@ def model_description_xml(cm, model_identifier, guid, variables_, description=""
 def build_hash(source_texts, class_name, model_identifier, modifiers=""):
     h = hashlib.sha256()
     h.update(f"eha-cosim {__version__} casadi {ca.__version__}\n".encode())
-    h.update(f"{class_name}\n{model_identifier}\n{modifiers}\n{' '.join(CFLAGS)}\n".encode())
+    h.update(f"{class_name}\n{model_identifier}\n{modifiers}\n{' '.join(CFLAGS)}\n{CODEGEN_OPTIONS}\n".encode())
     for f in sorted(WRAPPER_SOURCES + WRAPPER_HEADERS) + [Path(__file__).name, "causal.py", "frontend.py"]:
         p = C_DIR / f if (C_DIR / f).exists() else Path(__file__).parent / f
         if p.exists():
