@@ -235,14 +235,23 @@ static int compute_init(inst_t* m)
     return 0;
 }
 
-static int update_cache(inst_t* m)
+/* cache_valid bits: CACHE_Y (y and d), CACHE_XDOT (xdot and d); 0 = nothing valid.
+ * Only what a GetReal asks for is evaluated (the master reads outputs, rarely der(x)). */
+#define CACHE_Y 1
+#define CACHE_XDOT 2
+static int update_cache(inst_t* m, int need)
 {
     if (m->mode == MODE_INSTANTIATED || m->mode == MODE_INIT) return compute_init(m);
-    if (m->cache_valid) return 0;
-    eval_d(m, m->t, 0, m->d);
-    if (EHA_NY > 0 && call_model(m, (cfun_t)eha_out, m->t, m->x, m->z, m->d, m->y)) return -1;
-    if (EHA_NX > 0 && call_model(m, (cfun_t)eha_ode, m->t, m->x, m->z, m->d, m->xdot)) return -1;
-    m->cache_valid = 1;
+    if ((m->cache_valid & need) == need) return 0;
+    if (!m->cache_valid) eval_d(m, m->t, 0, m->d);
+    if ((need & CACHE_Y) && !(m->cache_valid & CACHE_Y)) {
+        if (EHA_NY > 0 && call_model(m, (cfun_t)eha_out, m->t, m->x, m->z, m->d, m->y)) return -1;
+        m->cache_valid |= CACHE_Y;
+    }
+    if ((need & CACHE_XDOT) && !(m->cache_valid & CACHE_XDOT)) {
+        if (EHA_NX > 0 && call_model(m, (cfun_t)eha_ode, m->t, m->x, m->z, m->d, m->xdot)) return -1;
+        m->cache_valid |= CACHE_XDOT;
+    }
     return 0;
 }
 
@@ -289,7 +298,7 @@ static double cb_limit(void* ctx, double t, double h, int* bp)
         const double tau = m->tau[i];
         if (!(tau > 0.0)) continue;
         const double snap = EHA_HIST_SNAP(t, tau);
-        double tj = eha_hist_next_jump(&m->hist, t - tau + snap, t + h - tau + snap);
+        double tj = eha_hist_next_jump(&m->hist, t - tau + snap, t + h - tau + snap, i);
         if (tj < HUGE_VAL) {
             double hc = (tj + tau) - t;
             /* a jump that arrives within rounding of t is arriving now: the history
@@ -301,9 +310,18 @@ static double cb_limit(void* ctx, double t, double h, int* bp)
     return hn;
 }
 
-static int cb_accept(void* ctx, double t, const double* x)
+static int cb_accept(void* ctx, double t, const double* x, int breakpoint)
 {
-    return record_history((inst_t*)ctx, t, x, 0);
+    inst_t* m = (inst_t*)ctx;
+    if (!breakpoint) return record_history(m, t, x, 0);
+    /* a delayed input jumps at t: the delayed expressions may jump with it, so store the
+       left limit and then the right value (a jump, delayed exactly, instead of a ramp from
+       the previous sample) */
+    double d[NDA], e[NDA];
+    eval_d(m, t, 1, d);
+    if (call_model(m, (cfun_t)eha_dly, t, x, m->z, d, e)) return -1;
+    eha_hist_push(&m->hist, t, e, 0);
+    return record_history(m, t, x, 1);
 }
 
 /* =================================================================== life cycle */
@@ -663,13 +681,15 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
     if (nvr == 0) return fmi2OK;
     if (!vr || !value) return fmi2Error;
     int need_cache = 0;
+    const int before_init = (m->mode == MODE_INSTANTIATED || m->mode == MODE_INIT);
     for (size_t i = 0; i < nvr; i++) {
         const eha_var_t* v = find_var(vr[i]);
-        if (v && (v->kind == EHA_KIND_OUTPUT || v->kind == EHA_KIND_DERIV ||
-                  ((m->mode == MODE_INSTANTIATED || m->mode == MODE_INIT) &&
-                   (v->kind == EHA_KIND_STATE || v->kind == EHA_KIND_DISCRETE)))) need_cache = 1;
+        if (!v) continue;
+        if (v->kind == EHA_KIND_OUTPUT) need_cache |= CACHE_Y;
+        else if (v->kind == EHA_KIND_DERIV) need_cache |= CACHE_XDOT;
+        else if (before_init && (v->kind == EHA_KIND_STATE || v->kind == EHA_KIND_DISCRETE)) need_cache |= CACHE_Y;
     }
-    if (need_cache && update_cache(m)) {
+    if (need_cache && update_cache(m, need_cache)) {
         logmsg(m, fmi2Error, "%s: model evaluation failed at t = %.17g", fname, m->t);
         return fmi2Error;
     }
@@ -730,10 +750,12 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t nv
                 logmsg(m, fmi2Error, "%s: input '%s' cannot be set after fmi2Terminate", fname, nm);
                 return fmi2Error;
             }
-            if (m->u[v->index] != val) m->disc = 1;
+            if (m->u[v->index] != val) {   /* an unchanged input keeps the caches */
+                m->disc = 1;
+                m->cache_valid = 0;
+                m->init_valid = 0;
+            }
             m->u[v->index] = val;
-            m->cache_valid = 0;
-            m->init_valid = 0;
             break;
         case EHA_KIND_PARAM:
         case EHA_KIND_STATE:

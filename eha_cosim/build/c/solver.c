@@ -264,7 +264,7 @@ int eha_ros_integrate(eha_ros_t* s, double* tptr, double tstop, double* x, doubl
                 if (first) { h_mem[1] = hprop; first = 0; }
                 steps++;
                 s->n_steps++;
-                if (s->accept && s->accept(s->ctx, tc, x)) {
+                if (s->accept && s->accept(s->ctx, tc, x, bp)) {
                     s->fail_time = tc; *tptr = tc; h_mem[0] = hprop; return EHA_ROS_ERR_ACCEPT;
                 }
                 break;
@@ -311,6 +311,7 @@ void eha_hist_init(eha_hist_t* h, int nd, int cap, double* t, double* e)
     h->nd = nd; h->cap = cap; h->t = t; h->e = e;
     h->head = 0; h->count = 0;
     h->max_tau = 0.0; h->min_spacing = 0.0; h->overflow = 0;
+    memset(h->hint, 0, sizeof h->hint);
 }
 
 void eha_hist_clear(eha_hist_t* h)
@@ -377,16 +378,43 @@ void eha_hist_push(eha_hist_t* h, double t, const double* e, int event)
     while (h->count >= 2 && eha_hist_time(h, 1) <= horizon) hist_drop_head(h);
 }
 
-/* last logical index with time <= v, -1 if none */
-static int hist_find(const eha_hist_t* h, double v)
+/* last logical index with time <= v in [lo, hi], given time(lo) <= v */
+static int hist_bsearch(const eha_hist_t* h, int lo, int hi, double v)
 {
-    int lo = 0, hi = h->count - 1;
-    if (h->count == 0 || eha_hist_time(h, 0) > v) return -1;
     while (lo < hi) {
         int mid = lo + (hi - lo + 1) / 2;
         if (eha_hist_time(h, mid) <= v) lo = mid; else hi = mid - 1;
     }
     return lo;
+}
+
+/* last logical index with time <= v, -1 if none. Starts from the hint of call site
+ * `slot` (successive lookups from one site move little), walks a few samples, falls
+ * back to bisection; the result does not depend on the hint. */
+static int hist_find(const eha_hist_t* h, double v, int slot)
+{
+    const int n = h->count;
+    if (n == 0 || eha_hist_time(h, 0) > v) return -1;
+    int* hint = &((eha_hist_t*)h)->hint[slot % EHA_HIST_HINTS];
+    int i = *hint - h->head;
+    if (i < 0) i += h->cap;
+    if (i < 0 || i >= n) i = n - 1;
+    if (eha_hist_time(h, i) <= v) {
+        int k = 0;
+        while (i + 1 < n && eha_hist_time(h, i + 1) <= v) {
+            if (++k > 4) { i = hist_bsearch(h, i + 1, n - 1, v); break; }
+            i++;
+        }
+    } else {
+        int k = 0;
+        for (;;) {  /* time(i) > v and time(0) <= v: i > 0 */
+            i--;
+            if (eha_hist_time(h, i) <= v) break;
+            if (++k > 4) { i = hist_bsearch(h, 0, i - 1, v); break; }
+        }
+    }
+    *hint = hphys(h, i);
+    return i;
 }
 
 void eha_hist_eval(const eha_hist_t* h, const double* tau, double t, int side, double* d)
@@ -396,7 +424,7 @@ void eha_hist_eval(const eha_hist_t* h, const double* tau, double t, int side, d
     for (int i = 0; i < nd; i++) {
         const double q = t - tau[i];
         const double snap = EHA_HIST_SNAP(t, tau[i]);
-        int jr = hist_find(h, q + snap);
+        int jr = hist_find(h, q + snap, 2 * i);
         if (jr < 0) { d[i] = eha_hist_values(h, 0)[i]; continue; }
         const double tj = eha_hist_time(h, jr);
         if (tj >= q - snap && jr > 0 && eha_hist_time(h, jr - 1) == tj) {
@@ -407,7 +435,8 @@ void eha_hist_eval(const eha_hist_t* h, const double* tau, double t, int side, d
             d[i] = eha_hist_values(h, jl)[i];
             continue;
         }
-        int j = hist_find(h, q);
+        int j = jr;  /* last index with time <= q: at or just before jr */
+        while (j >= 0 && eha_hist_time(h, j) > q) j--;
         if (j < 0) { d[i] = eha_hist_values(h, 0)[i]; continue; }
         if (j >= h->count - 1) { d[i] = eha_hist_values(h, h->count - 1)[i]; continue; }
         const double t0 = eha_hist_time(h, j), t1 = eha_hist_time(h, j + 1);
@@ -417,9 +446,9 @@ void eha_hist_eval(const eha_hist_t* h, const double* tau, double t, int side, d
     }
 }
 
-double eha_hist_next_jump(const eha_hist_t* h, double a, double b)
+double eha_hist_next_jump(const eha_hist_t* h, double a, double b, int slot)
 {
-    int j = hist_find(h, a) + 1;  /* first index with time > a */
+    int j = hist_find(h, a, 16 + (slot & 7)) + 1;  /* first index with time > a */
     for (int k = j; k + 1 < h->count; k++) {
         double tk = eha_hist_time(h, k);
         if (tk > b) break;

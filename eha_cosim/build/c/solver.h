@@ -25,8 +25,10 @@ typedef int (*eha_jac_fn)(void* ctx, double t, const double* x, double* J); /* c
 /* May shorten a proposed step [t, t+h] (e.g. to a delayed discontinuity). Returns the new h
  * (0 < h_new <= h); sets *breakpoint = 1 if the step then ends on a discontinuity. */
 typedef double (*eha_limit_fn)(void* ctx, double t, double h, int* breakpoint);
-/* Called after every accepted step with the new time and state (history recording). */
-typedef int (*eha_accept_fn)(void* ctx, double t, const double* x);
+/* Called after every accepted step with the new time and state (history recording);
+ * breakpoint = 1 when the step ended on a discontinuity announced by the limit callback
+ * (the delayed inputs jump at t: the history then gets the left and the right value). */
+typedef int (*eha_accept_fn)(void* ctx, double t, const double* x, int breakpoint);
 
 enum {
     EHA_ROS_OK = 0,
@@ -80,6 +82,7 @@ void eha_lu_solve(int n, const double* LU, const int* piv, double* b);
 
 /* ---------------------------------------------------------------- delay history */
 
+#define EHA_HIST_HINTS 24  /* eval: 2 per delay (16 slots), next_jump: 1 per delay (8) */
 #define EHA_HIST_CAP 8192   /* samples kept at most; regular samples are thinned to a
                                spacing >= max_tau / (EHA_HIST_CAP/2) */
 
@@ -95,6 +98,9 @@ typedef struct {
     double max_tau;       /* trimming horizon */
     double min_spacing;   /* thinning of regular samples */
     int overflow;         /* set when samples had to be dropped inside the horizon */
+    /* search hints: physical index of the last lookup per call site (a cache only: the
+       lookups return the same index with or without them; not part of the FMU state) */
+    int hint[EHA_HIST_HINTS];
 } eha_hist_t;
 
 /* t and e are caller-allocated arrays of cap and cap*nd doubles. */
@@ -108,8 +114,9 @@ void eha_hist_push(eha_hist_t* h, double t, const double* e, int event);
 /* d_i = e_i(t - tau_i), linear interpolation; constant extrapolation before the first and
  * after the last sample; side 0: right-continuous at a jump, 1: left limit. */
 void eha_hist_eval(const eha_hist_t* h, const double* tau, double t, int side, double* d);
-/* Earliest jump (duplicate time stamp) with a < t_jump <= b, or HUGE_VAL if none. */
-double eha_hist_next_jump(const eha_hist_t* h, double a, double b);
+/* Earliest jump (duplicate time stamp) with a < t_jump <= b, or HUGE_VAL if none.
+ * slot: a call-site number for the search hint (e.g. the delay index). */
+double eha_hist_next_jump(const eha_hist_t* h, double a, double b, int slot);
 /* Linearized copy (oldest first) of the i-th sample. */
 double eha_hist_time(const eha_hist_t* h, int i);
 const double* eha_hist_values(const eha_hist_t* h, int i);
