@@ -45,8 +45,12 @@ CONTAINER_DEFAULT_OUTPUTS = (
 
 
 def export_container_fmu(scenario, out_path, *, step: float | None = None, fmu_overrides=None,
-                         outputs=None, model_name: str | None = None, parallel: bool = False) -> Path:
-    """Write the scenario's co-simulation system as a container FMU (FMI 2.0 CS)."""
+                         outputs=None, model_name: str | None = None, parallel: bool = False,
+                         fmi_version: int = 2) -> Path:
+    """Write the scenario's co-simulation system as a container FMU (FMI 2.0 CS, or
+    FMI 3.0 CS with ``fmi_version=3``: the same container library, FMI 3 entry points)."""
+    if fmi_version not in (2, 3):
+        raise InputError(f"fmi_version {fmi_version!r}: expected 2 or 3")
     import attrs
     from fmpy import read_model_description
     from fmpy.container_fmu.cli import create_container_fmu
@@ -128,7 +132,7 @@ def export_container_fmu(scenario, out_path, *, step: float | None = None, fmu_o
                 continue
             add(k, "output")
             seen.add(k)
-        md = ModelDescription(fmiVersion="2.0", modelName=name, instantiationToken=token,
+        md = ModelDescription(fmiVersion=f"{fmi_version}.0", modelName=name, instantiationToken=token,
                               generationTool="eha-cosim export-fmu (fmpy container FMU)",
                               description=f"container FMU of scenario '{sc.name}': {', '.join(sysd.fmus)} "
                                           f"coupled every {h:g} s (Jacobi)",
@@ -153,7 +157,7 @@ def export_container_fmu(scenario, out_path, *, step: float | None = None, fmu_o
             f, v = sysd.resolve(m.name)
             ft[m.name] = [k for k in sc.inputs if sysd.resolve(k)[0] == f
                           and sysd.info(f).feedthrough(v, [sysd.resolve(k)[1]])]
-        _write_fmi2_md(tmp_fmu, md, mvs, ft)
+        _write_md(tmp_fmu, md, mvs, ft, fmi_version)
         out_path.parent.mkdir(parents=True, exist_ok=True)
         shutil.move(str(tmp_fmu), out_path)
     finally:
@@ -161,7 +165,7 @@ def export_container_fmu(scenario, out_path, *, step: float | None = None, fmu_o
     return out_path
 
 
-def _write_fmi2_md(fmu: Path, md, mvs, feedthrough: dict):
+def _write_md(fmu: Path, md, mvs, feedthrough: dict, version: int = 2):
     """Replace the modelDescription.xml fmpy wrote (its FMI 2.0 writer puts no units or
     start values in ``<Real>`` and no ModelStructure) by a complete one; value references
     stay the container's (0 = time, then the variables in order)."""
@@ -169,6 +173,8 @@ def _write_fmi2_md(fmu: Path, md, mvs, feedthrough: dict):
     from lxml import etree
     with zipfile.ZipFile(fmu) as z:
         items = {n: z.read(n) for n in z.namelist()}
+    if version == 3:
+        return _write_fmi3_md(fmu, md, mvs, feedthrough, items)
     cs = md.coSimulation
     root = etree.Element("fmiModelDescription", fmiVersion="2.0", modelName=md.modelName,
                          guid=md.instantiationToken, description=md.description or "",
@@ -209,11 +215,55 @@ def _write_fmi2_md(fmu: Path, md, mvs, feedthrough: dict):
             deps = " ".join(str(index[d]) for d in feedthrough.get(m.name, ()) if d in index)
             etree.SubElement(o, "Unknown", index=str(index[m.name]), dependencies=deps)
             etree.SubElement(iu, "Unknown", index=str(index[m.name]))
+    _rezip(fmu, items, root)
+
+
+def _rezip(fmu, items, root):
+    import zipfile
+    from lxml import etree
     items["modelDescription.xml"] = etree.tostring(root, xml_declaration=True, encoding="UTF-8",
                                                    pretty_print=True)
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for n, data in items.items():
             z.writestr(n, data)
+
+
+def _write_fmi3_md(fmu, md, mvs, feedthrough, items):
+    from lxml import etree
+    root = etree.Element("fmiModelDescription", fmiVersion="3.0", modelName=md.modelName,
+                         instantiationToken=md.instantiationToken, description=md.description or "",
+                         generationTool=md.generationTool or "", variableNamingConvention="flat")
+    etree.SubElement(root, "CoSimulation", modelIdentifier=md.coSimulation.modelIdentifier,
+                     canHandleVariableCommunicationStepSize="true",
+                     fixedInternalStepSize=repr(float(md.coSimulation.fixedInternalStepSize)))
+    units = sorted({m.unit for m in mvs if m.unit})
+    if units:
+        ud = etree.SubElement(root, "UnitDefinitions")
+        for u in units:
+            etree.SubElement(ud, "Unit", name=u)
+    de = md.defaultExperiment
+    etree.SubElement(root, "DefaultExperiment", startTime=str(de.startTime), stopTime=str(de.stopTime),
+                     stepSize=str(de.stepSize))
+    mvx = etree.SubElement(root, "ModelVariables")
+    vr = {}
+    for i, m in enumerate(mvs):
+        e = etree.SubElement(mvx, "Float64", name=m.name, valueReference=str(i), causality=m.causality,
+                             variability=m.variability)
+        if m.description:
+            e.set("description", m.description)
+        if m.unit:
+            e.set("unit", m.unit)
+        if m.start is not None and m.causality in ("input", "parameter"):
+            e.set("start", str(m.start))
+        vr[m.name] = i
+    ms = etree.SubElement(root, "ModelStructure")
+    outs = [m for m in mvs if m.causality == "output"]
+    for m in outs:
+        deps = " ".join(str(vr[d]) for d in feedthrough.get(m.name, ()) if d in vr)
+        etree.SubElement(ms, "Output", valueReference=str(vr[m.name]), dependencies=deps)
+    for m in outs:
+        etree.SubElement(ms, "InitialUnknown", valueReference=str(vr[m.name]))
+    _rezip(fmu, items, root)
 
 
 def container_system(fmu_path, scenario=None):
