@@ -90,14 +90,28 @@ def _extra_commands():
     return regs
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an exception so that the files being written are cleaned up
+    (temporary names removed, nothing renamed into place) as for Ctrl-C."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
+
+
 def main(argv=None):
+    import signal
     parser = make_parser()
     args = parser.parse_args(argv)
     try:
+        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+    except ValueError:  # not the main thread (main() called from a thread)
+        previous = None
+    try:
         return args.func(args) or 0
-    except KeyboardInterrupt:
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:
+        print("terminated" if isinstance(e, Terminated) else "interrupted", file=sys.stderr)
+        return 143 if isinstance(e, Terminated) else 130
     except _user_errors() as e:
         if args.debug:
             raise
@@ -110,6 +124,9 @@ def main(argv=None):
         what = e.strerror or str(e)
         print(f"error: {where}: {what}" if where else f"error: {what}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -14,7 +14,8 @@ without depending on the project's Modelica builder.
 Expressions are C; they may use states, inputs, parameters and `time`. The continuous
 states are integrated with classical RK4 using ceil(h / max_substep) sub-steps per doStep,
 inputs held constant over the step. `err_time` (a parameter every FMU gets, default 1e300)
-makes doStep return fmi2Error once the step would end after it. Output dependencies in
+makes doStep return fmi2Error (or `err_status`: 2 fmi2Discard, 4 fmi2Fatal) once the step
+would end after it. Output dependencies in
 ModelStructure are the inputs each output expression names.
 """
 from __future__ import annotations
@@ -157,7 +158,7 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean noSet) {
     Inst *in = (Inst*)c; Data *d = &in->d;
     double err_time = d->p[NP - 1];
-    if (t + h > err_time) { logmsg(in, fmi2Error, "err_time reached"); return fmi2Error; }
+    if (t + h > err_time) { logmsg(in, (fmi2Status)%(err_status)d, "err_time reached"); return (fmi2Status)%(err_status)d; }
     if (NS > 0) {
         int n = (int)ceil(h / %(max_substep).17g - 1e-9); if (n < 1) n = 1;
         double dt = h / n, k1[NSX], k2[NSX], k3[NSX], k4[NSX], y[NSX];
@@ -196,7 +197,8 @@ def _names_in(expr: str) -> set[str]:
 
 def build_fmu(path, model_name, *, states=None, der=None, inputs=None, outputs=None,
               params=None, locals_unit=None, max_substep=1e-4,
-              can_get_set_state=True, can_variable_step=True, fmi_version="2.0"):
+              can_get_set_state=True, can_variable_step=True, fmi_version="2.0",
+              err_status=3):
     """Compile and zip an FMU at `path`; returns the path. See the module docstring."""
     states = dict(states or {})
     der = dict(der or {})
@@ -227,6 +229,7 @@ def build_fmu(path, model_name, *, states=None, der=None, inputs=None, outputs=N
         out="\n".join(f"    case {k}: return {outputs[n][0]};" for k, n in enumerate(yn)),
         can_state=1 if can_get_set_state else 0,
         max_substep=float(max_substep),
+        err_status=int(err_status),
     )
 
     # modelDescription.xml

@@ -525,6 +525,12 @@ def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None =
         key = "master" if scenario.lines.get("master") is not None else None
         raise e.with_location(None if scenario.path is None else str(scenario.path),
                               scenario.lines.get(key) if key else None, key) from None
+    if write_files:
+        # the directory is being rewritten: if this run is interrupted (Ctrl-C, SIGTERM),
+        # no file of a previous run may pass for its result (summary.json goes first: it
+        # vouches for the set; every file is written again, atomically, at the end)
+        for name in ("summary.json", "result.csv", "result.mat", *_PLOT_FILES):
+            _unlink(Path(out_dir) if out_dir is not None else default_out_dir(scenario), name)
     res = sim.run()
     complete = res.status == "ok"
     units = {}
@@ -600,6 +606,13 @@ def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None =
     summary["wall_time"] = _time.perf_counter() - wall0
     return RunOutcome(result=result, checks=checks, summary=summary, status=res.status,
                       out_dir=written, scenario=scenario, cosim=res)
+
+
+def _unlink(directory: Path, name: str) -> None:
+    try:
+        os.unlink(Path(directory) / name)
+    except (FileNotFoundError, NotADirectoryError):
+        pass
 
 
 def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bool) -> dict:
