@@ -74,6 +74,8 @@ class SweepOutcome:
     wall_time: float = 0.0
     engine: str = ""
     complete: bool = True
+    startup_time: float = 0.0     # engine start (pool / cluster, payload to the workers)
+    run_time: float = 0.0         # from the engine ready to the last result
     stats: dict = field(default_factory=dict)
     files: list[Path] = field(default_factory=list)
 
@@ -247,6 +249,8 @@ def run_sweep(sweep_or_path, out_dir=None, *, engine: str = "local", workers: in
         check_cols += [f"check:{c.name}" for c in sweep.scenario.checks]
 
     rows = dict(done)
+    startup = 0.0
+    t_ready = t_last = None
     bar = None
     executed = 0
     complete = False
@@ -254,7 +258,10 @@ def run_sweep(sweep_or_path, out_dir=None, *, engine: str = "local", workers: in
     try:
         if todo:
             eng = make_engine(engine, workers, scheduler)
+            t_eng = time.perf_counter()
             eng.start(payload)
+            t_ready = time.perf_counter()
+            startup = t_ready - t_eng
             capacity = eng.workers if eng.workers else max(1, eng.n_workers())
             if progress:
                 failed0 = sum(1 for k, r in rows.items() if r.get("status") != "ok")
@@ -285,6 +292,7 @@ def run_sweep(sweep_or_path, out_dir=None, *, engine: str = "local", workers: in
                     store.append(row)
                     rows[r.key] = row
                     executed += 1
+                    t_last = time.perf_counter()
                     if bar is not None:
                         bar.update(row.get("status") != "ok")
                 if bar is not None:
@@ -313,6 +321,8 @@ def run_sweep(sweep_or_path, out_dir=None, *, engine: str = "local", workers: in
                                total=len(plan), executed=executed, reused=reused,
                                wall_time=wall, engine=eng.describe() if eng else "",
                                complete=len(table_rows) == len(plan), stats=stats,
+                               startup_time=startup,
+                               run_time=(t_last - t_ready) if t_last and t_ready else 0.0,
                                files=files)
         _write_summary(out, outcome, manifest, interrupted)
     return outcome
@@ -392,6 +402,7 @@ def _write_summary(out, outcome: SweepOutcome, manifest: dict, interrupted: bool
         "interrupted": interrupted,
         "executed_now": outcome.executed, "reused": outcome.reused,
         "engine": outcome.engine, "wall_time [s]": outcome.wall_time,
+        "engine_startup [s]": outcome.startup_time, "run_time [s]": outcome.run_time,
         "runs_per_minute": outcome.runs_per_minute,
         "axes": manifest["axes"], "parameters": manifest["parameters"],
         "metrics": outcome.stats, "failures": failures[:100],

@@ -5,15 +5,16 @@ the same payload; the sweep loop (:mod:`eha_cosim.sweep.core`) only calls
 ``start(payload)``, ``submit(task)``, ``wait(handles, timeout)``, ``result(handle)`` and
 ``close()``, so what differs is only how a task reaches a process:
 
-* :class:`LocalEngine` — ``concurrent.futures.ProcessPoolExecutor`` (``forkserver``
-  start method where available, else ``spawn``); each process receives the payload once,
-  in its initializer.  A process that dies (an FMU crashing the interpreter) breaks the
+* :class:`LocalEngine` — ``concurrent.futures.ProcessPoolExecutor`` (``fork`` from a
+  single-threaded process, else ``forkserver``, else ``spawn``); each process receives
+  the payload once, in its initializer.  A process that dies (an FMU crashing the interpreter) breaks the
   pool: the engine reports :class:`WorkerLost` for the runs in flight and starts a new
   pool for what follows.
 * :class:`DaskEngine` — a ``distributed.Client`` on ``scheduler`` (an address such as
   ``tcp://host:8786``) or on a ``LocalCluster`` it starts (``workers`` processes, one
-  thread each).  The payload is scattered to every worker once (``broadcast=True``);
-  each task gets the future.  Dask re-runs a task whose worker died (up to its
+  thread each).  The payload is scattered to every worker once (``broadcast=True``),
+  each worker warmed up (imports, FMUs written to its cache); each task gets the
+  future.  Dask re-runs a task whose worker died (up to its
   ``allowed-failures``), then raises ``KilledWorker``, reported as :class:`WorkerLost`.
 """
 
@@ -24,7 +25,7 @@ import logging
 import multiprocessing as mp
 import os
 
-from .task import PayloadRef, install_payload, run_task
+from .task import PayloadRef, install_payload, run_task, warm
 
 __all__ = ["LocalEngine", "DaskEngine", "WorkerLost", "make_engine", "ENGINES"]
 
@@ -36,8 +37,18 @@ class WorkerLost(Exception):
 
 
 def _context():
+    """``fork`` when this process has a single thread (fast: nothing is imported
+    again), else ``forkserver`` (forking a multi-threaded process can inherit a held
+    lock), else ``spawn`` (Windows, macOS defaults)."""
+    import threading
     methods = mp.get_all_start_methods()
+    if "fork" in methods and threading.active_count() == 1:
+        return mp.get_context("fork")
     return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def _ping() -> int:
+    return os.getpid()
 
 
 class LocalEngine:
@@ -60,6 +71,8 @@ class LocalEngine:
                                            initializer=install_payload,
                                            initargs=(self.payload,))
         self.ref = PayloadRef(self.payload.id)
+        # start every process now (initializer: payload, imports, FMUs in the cache)
+        cf.wait([self.pool.submit(_ping) for _ in range(self.workers)])
 
     def submit(self, task):
         try:
@@ -143,6 +156,13 @@ class DaskEngine:
             self.client = Client(self.cluster)
         # the FMU bytes go to each worker once; tasks refer to the future
         self.payload_future = self.client.scatter(payload, broadcast=True, hash=False)
+        # every worker imports the runner and writes the FMUs before the first run
+        workers = list(self.client.scheduler_info().get("workers", {}))
+        warmups = [self.client.submit(warm, self.payload_future, workers=[w],
+                                      allow_other_workers=False, pure=False,
+                                      key=f"eha-sweep-warm-{os.urandom(4).hex()}")
+                   for w in workers]
+        self.client.gather(warmups)
 
     def submit(self, task):
         return self.client.submit(run_task, task, self.payload_future, pure=False,

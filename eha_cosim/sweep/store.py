@@ -70,8 +70,28 @@ class SweepStore:
                     f"changed); rerun with --restart to discard them, or choose another --out",
                     str(self.dir), key="--out")
             done = self.read_log()
+        self._drop_cut_tail()
         atomic_write_text(mpath, json.dumps(manifest, indent=1, default=str) + "\n")
         return done
+
+    def _drop_cut_tail(self) -> None:
+        """Cut off a last line without its newline (an append interrupted half-way),
+        so that the next append starts on a line of its own."""
+        try:
+            size = self.log_path.stat().st_size
+        except FileNotFoundError:
+            return
+        if size == 0:
+            return
+        with open(self.log_path, "rb+") as fh:
+            fh.seek(max(0, size - 1))
+            if fh.read(1) == b"\n":
+                return
+            fh.seek(0)
+            data = fh.read()
+            fh.truncate(data.rfind(b"\n") + 1)
+            fh.flush()
+            os.fsync(fh.fileno())
 
     def read_log(self) -> dict[str, dict]:
         done: dict[str, dict] = {}

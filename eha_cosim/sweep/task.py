@@ -91,6 +91,7 @@ def install_payload(payload: Payload) -> None:
     except ValueError:  # not the main thread
         pass
     _WORKER_PAYLOADS[payload.id] = payload
+    warm(payload)
 
 
 def _resolve(payload) -> Payload:
@@ -101,6 +102,17 @@ def _resolve(payload) -> Payload:
             raise RuntimeError("this worker process has no sweep payload "
                                "(not started by the sweep engine)") from None
     return payload
+
+
+def warm(payload) -> str:
+    """Prepare a worker before its first run: import the runner and the master, write
+    the FMUs into the cache (part of the engine's start-up, not of the first run)."""
+    p = _resolve(payload)
+    from .. import runner  # noqa: F401  (imports fmpy, the master, the metrics)
+    from ..master import cosim  # noqa: F401
+    if p.id not in _MATERIALIZED:
+        _MATERIALIZED[p.id] = p.materialize()
+    return f"{socket.gethostname()}:{os.getpid()}"
 
 
 def _float(v):
