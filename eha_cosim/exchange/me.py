@@ -253,10 +253,15 @@ def _repair_casadi_md(md, dae) -> list[str]:
       ``causality="parameter"`` (the generated C code addresses them by value reference,
       so nothing else changes);
     - start values are printed with 6 significant digits (``w_max`` = 314.159265... is
-      written ``314.159``): they are rewritten with the DaeBuilder's own values (repr).
+      written ``314.159``): they are rewritten with the DaeBuilder's own values (repr);
+    - no independent variable, units used but not defined, a start value on a derivative:
+      ``time`` (an unused value reference), ``UnitDefinitions`` are added, the start removed.
     """
+    from lxml import etree
     notes = []
     for v in md.iter("Float64"):
+        if v.get("derivative") is not None and v.get("start") is not None:
+            del v.attrib["start"]      # a derivative is calculated: no start value allowed
         if v.get("causality") == "input" and v.get("variability") in ("fixed", "tunable"):
             v.set("causality", "parameter")
             notes.append(f"{v.get('name')}: input/fixed -> parameter")
@@ -267,6 +272,20 @@ def _repair_casadi_md(md, dae) -> list[str]:
                 v.set("start", repr(float(val)))
             except Exception:
                 pass
+    mvs = md.find("ModelVariables")
+    if not any(v.get("causality") == "independent" for v in mvs):
+        vr = 1 + max(int(v.get("valueReference")) for v in mvs)
+        t = etree.Element("Float64", name="time", valueReference=str(vr), causality="independent",
+                          variability="continuous")
+        mvs.insert(0, t)
+        notes.append("added the independent variable 'time'")
+    units = sorted({v.get("unit") for v in mvs if v.get("unit")})
+    if units and md.find("UnitDefinitions") is None:
+        ud = etree.Element("UnitDefinitions")
+        for u in units:
+            etree.SubElement(ud, "Unit", name=u)
+        md.find("ModelExchange").addnext(ud)
+        notes.append("added UnitDefinitions")
     return notes
 
 

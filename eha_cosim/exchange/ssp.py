@@ -417,7 +417,7 @@ def read_ssp(path, workdir=None) -> SSPSystem:
         raise InputError("no ssd:System", where)
     base = ssd.parent
     fmus, connectors, params = {}, {}, {}
-    raw_params = _bindings(sysel, base, where, "")
+    raw_params = []
     els = sysel.find(_SSD + "Elements")
     for el in (els if els is not None else []):
         ln = _local(el.tag)
@@ -451,6 +451,7 @@ def read_ssp(path, workdir=None) -> SSPSystem:
             cons[c.get("name")] = (c.get("kind"), unit)
         connectors[name] = cons
         raw_params += _bindings(el, base, where, name + ".")
+    raw_params = _bindings(sysel, base, where, "") + raw_params   # component bindings win
     conns = []
     ce = sysel.find(_SSD + "Connections")
     for c in (ce if ce is not None else []):
