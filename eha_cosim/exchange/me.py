@@ -254,14 +254,15 @@ def _repair_casadi_md(md, dae) -> list[str]:
       so nothing else changes);
     - start values are printed with 6 significant digits (``w_max`` = 314.159265... is
       written ``314.159``): they are rewritten with the DaeBuilder's own values (repr);
-    - no independent variable, units used but not defined, a start value on a derivative:
+    - no independent variable, units used but not defined, a start value on a derivative or output:
       ``time`` (an unused value reference), ``UnitDefinitions`` are added, the start removed.
     """
     from lxml import etree
     notes = []
     for v in md.iter("Float64"):
-        if v.get("derivative") is not None and v.get("start") is not None:
-            del v.attrib["start"]      # a derivative is calculated: no start value allowed
+        if (v.get("derivative") is not None or v.get("causality") == "output") and v.get("start") is not None \
+                and v.get("initial") is None:
+            del v.attrib["start"]      # calculated (derivative, output): no start value allowed
         if v.get("causality") == "input" and v.get("variability") in ("fixed", "tunable"):
             v.set("causality", "parameter")
             notes.append(f"{v.get('name')}: input/fixed -> parameter")
