@@ -155,7 +155,11 @@ def run_libcosim(sysd, *, step: float, stop_time: float, start_time: float = 0.0
 
 def run_libcosim_ssp(ssp_path, *, step: float, stop_time: float, record) -> ToolResult:
     """Run an SSP archive (or .ssd) with libcosim's own SSP loader; ``record`` names are
-    ``Component.variable`` as in the SSD. No external inputs (use parameter bindings)."""
+    ``Component.variable`` as in the SSD. No external inputs (use parameter bindings).
+
+    Status (libcosimpy 0.0.6): libcosim loads and runs our exported archive, but the
+    system-level SSV parameter binding was not applied in a trial (LoadBench.x stayed
+    at 0 instead of x_start = -10 mm); not investigated further, not tested."""
     from libcosimpy.CosimExecution import CosimExecution
     from libcosimpy.CosimObserver import CosimObserver
     quiet()
