@@ -272,13 +272,10 @@ def test_capability_checks(fmus):
 
 # --- the real FMUs, once built ------------------------------------------------------------------
 
-REAL = ROOT / "fmus"
 
 
-@pytest.mark.skipif(not all((REAL / f"{n}.fmu").exists() for n in ("Controller", "Servomotor", "Hydraulics", "LoadBench")),
-                    reason="fmus/ not built")
-def test_closed_loop_moves_toward_reference():
-    s = closed_loop(REAL)
+def test_closed_loop_moves_toward_reference(fmu_dir):
+    s = closed_loop(fmu_dir)
     r = CoSimulation(s, "gauss-seidel", step=1e-4, stop_time=0.2,
                      inputs={"Controller.x_ref": lambda t: 0.02 * (np.asarray(t) >= 0.01)},
                      record=["LoadBench.x", "Hydraulics.p_a", "Servomotor.w"],
