@@ -17,6 +17,10 @@ import numpy as np
 from .system import FMUInfo
 
 
+def _needed_member(name: str) -> bool:
+    return name == "modelDescription.xml" or name.startswith(("binaries/", "resources/"))
+
+
 class FMUCallError(Exception):
     """An FMI function returned fmi2Error/fmi2Discard/fmi2Fatal (or the FMU could not be loaded)."""
 
@@ -101,7 +105,8 @@ class Slave:
         self.v3 = info.fmi_major == 3
         self._states: dict[str, c_void_p] = {}
         try:
-            self.unzipdir = fmpy.extract(str(info.path))
+            # only what loading needs (not sources/, documentation/): faster per run
+            self.unzipdir = fmpy.extract(str(info.path), include=_needed_member)
             kw = dict(guid=md.guid, unzipDirectory=self.unzipdir,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=info.name)
             if self.v3:

@@ -87,6 +87,25 @@ def _unit_of(v) -> str | None:
     return u or None
 
 
+_MD_CACHE: dict = {}
+
+
+def _model_description(path: Path):
+    """fmpy's parsed modelDescription, cached per file version (path, size, mtime): parsing
+    costs ~10 ms per FMU, as much as a short run of the EHA loop (sweeps build many systems
+    from the same files). The parsed object is only read, never modified."""
+    import fmpy
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    md = _MD_CACHE.get(key)
+    if md is None:
+        md = fmpy.read_model_description(str(path), validate=False)
+        if len(_MD_CACHE) > 256:
+            _MD_CACHE.clear()
+        _MD_CACHE[key] = md
+    return md
+
+
 class FMUInfo:
     """What the master needs from one modelDescription.xml (read once, cached)."""
 
@@ -96,8 +115,7 @@ class FMUInfo:
         if not self.path.exists():
             raise SystemDescriptionError(f"FMU '{name}': file not found: {self.path}")
         try:
-            import fmpy
-            self.md = fmpy.read_model_description(str(self.path), validate=False)
+            self.md = _model_description(self.path)
         except Exception as e:  # fmpy raises several kinds for corrupt files
             raise SystemDescriptionError(
                 f"FMU '{name}': cannot read the modelDescription of {self.path}: {e}") from None
