@@ -1,0 +1,10 @@
+"""The discrepancy workflow: locate where simulation and measurement disagree, name the
+missing effect of the catalogue, add it to the Modelica model, show the gap shrink.
+See docs/diagnose.md."""
+
+from .catalogue import EFFECTS, EFFECT_IDS, CALIBRATION
+from .synth import synthesize, parse_effect_spec, write_measured
+from .workflow import Settings, diagnose
+
+__all__ = ["EFFECTS", "EFFECT_IDS", "CALIBRATION", "synthesize", "parse_effect_spec",
+           "write_measured", "Settings", "diagnose"]

@@ -1,0 +1,67 @@
+"""``eha-cosim synth`` and ``eha-cosim diagnose``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+
+def cmd_synth(args):
+    from .synth import parse_effect_spec, synthesize, write_measured
+    effects = {}
+    for spec in args.effect or []:
+        eid, vals = parse_effect_spec(spec)
+        effects[eid] = vals
+    params = {}
+    for a in args.set or []:
+        from ..runner.core import parse_assignment
+        k, v = parse_assignment(a)
+        params[k] = v
+    res = synthesize(args.scenario, effects, noise=args.noise, seed=args.seed, parameters=params)
+    write_measured(args.out, res)
+    print(f"wrote {args.out} ({res.time.size} samples at 1 kHz, channels "
+          f"{', '.join(res.signals)})")
+    return 0
+
+
+def cmd_diagnose(args):
+    from .workflow import Settings, diagnose
+    st = Settings(jobs=args.jobs)
+    if args.candidates:
+        st.candidates = tuple(c.strip() for c in args.candidates.split(",") if c.strip())
+    if args.model_dir:
+        st.model_dir = Path(args.model_dir)
+    if args.quick:
+        st.calib_budget, st.effect_budget, st.pair_budget = 25, 25, 30
+    rep = diagnose(args.scenario, args.measured, args.out, st,
+                   log=(lambda *a, **k: None) if args.quiet else print)
+    print(json.dumps({"missing_effect": rep["missing_effect"], "verdict": rep["verdict"],
+                      "model": rep["model"]}))
+    return 0
+
+
+def register(sub):
+    s = sub.add_parser("synth", help="synthesise 'measured' data with a hidden effect")
+    s.add_argument("--scenario", required=True)
+    s.add_argument("--effect", action="append",
+                   help="ID, ID=MAG (main magnitude) or ID:param=value,...; repeatable; "
+                        "none: the nominal model")
+    s.add_argument("--noise", default="thesis", choices=["thesis", "none"])
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--set", action="append", metavar="FMU.var=VALUE",
+                   help="perturb a nominal parameter of the plant")
+    s.add_argument("--out", required=True)
+    s.set_defaults(func=cmd_synth)
+    d = sub.add_parser("diagnose", help="locate the gap, name the missing effect, add it, "
+                                        "show the gap shrink")
+    d.add_argument("--scenario", required=True)
+    d.add_argument("--measured", action="append", required=True,
+                   help="measured CSV; the first is fitted, further ones are held out")
+    d.add_argument("--out", default=None, help="report directory (default out/diagnose_<name>)")
+    d.add_argument("--candidates", default=None, help="comma list (default: whole catalogue)")
+    d.add_argument("--model-dir", default=None, help="where the Modelica model goes "
+                                                     "(default modelica/Diagnosed)")
+    d.add_argument("--jobs", type=int, default=2)
+    d.add_argument("--quick", action="store_true", help="smaller optimiser budgets")
+    d.add_argument("--quiet", action="store_true")
+    d.set_defaults(func=cmd_diagnose)
