@@ -10,11 +10,11 @@ from .system import (Connection, FMUInfo, PowerPort, SystemDescription, closed_l
                      open_loop)
 from .algorithms import Algorithm, GaussSeidel, Iterative, Jacobi, StepReport, make_algorithm
 from .slave import FMUCallError
-from .cosim import DEFAULT_BOUNDS, CoSimResult, CoSimulation
+from .cosim import COUPLING_CHECK, DEFAULT_BOUNDS, DEFAULT_STEP, CoSimResult, CoSimulation
 
 __all__ = [
     "MasterError", "SystemDescriptionError", "CapabilityError", "FMUCallError",
     "Connection", "PowerPort", "FMUInfo", "SystemDescription", "closed_loop", "open_loop", "monolithic",
     "Algorithm", "Jacobi", "GaussSeidel", "Iterative", "StepReport", "make_algorithm",
-    "CoSimulation", "CoSimResult", "DEFAULT_BOUNDS",
+    "CoSimulation", "CoSimResult", "DEFAULT_BOUNDS", "DEFAULT_STEP", "COUPLING_CHECK",
 ]

@@ -29,11 +29,25 @@ from .errors import CapabilityError, MasterError
 from .slave import FMUCallError, Slave
 from .system import SystemDescription
 
-__all__ = ["CoSimulation", "CoSimResult", "DEFAULT_BOUNDS"]
+__all__ = ["CoSimulation", "CoSimResult", "DEFAULT_BOUNDS", "DEFAULT_STEP", "COUPLING_CHECK"]
+
+#: default communication (macro) step [s], chosen from the algorithm x step table of
+#: docs/coupling.md: Gauss-Seidel 0.13 % (position) / 0.33 % (load pressure) from the
+#: monolithic model with the inertia, halving it changes the result by 0.07 %, still stable
+#: on the piston alone; 1e-4 costs twice as much for accuracy nothing asks for, 5e-4 makes
+#: Gauss-Seidel unstable on the piston alone. The runner and the bench use this constant.
+DEFAULT_STEP = 2e-4
 
 #: default physical bounds by unit: |value| beyond these means the coupling diverged
 DEFAULT_BOUNDS = {"Pa": 1e9, "rad/s": 2000.0, "m": 1.0}
 _BIG = sys.float_info.max
+#: a power port whose residual (RMS over a window) exceeds this fraction of the power it
+#: carries means the coupling is unstable (e.g. Jacobi on the piston alone: the exchanged
+#: values alternate step by step while staying inside any physical bound); measured on the
+#: EHA (docs/coupling.md): <= 0.32 for every run within 2 % of the monolithic model,
+#: >= 0.57 for every run off by more (up to thousands of %)
+COUPLING_CHECK = 0.5
+COUPLING_WINDOW = 0.01   # s, at least 20 macro steps
 
 
 @dataclass
@@ -97,11 +111,12 @@ class _Plan:
 
 
 class CoSimulation:
-    def __init__(self, system: SystemDescription, algorithm="gauss-seidel", step: float = 1e-4,
+    def __init__(self, system: SystemDescription, algorithm="gauss-seidel", step: float = DEFAULT_STEP,
                  stop_time: float = 1.0, start_time: float = 0.0, parameters: dict | None = None,
                  inputs: dict | None = None, record=None, step_multiples: dict | None = None,
                  extrapolation: int = 0, bounds=None, progress=None, check_every: int = 16,
-                 tolerance: float | None = None, logging: bool = False, use_kernel: bool = True):
+                 tolerance: float | None = None, logging: bool = False, use_kernel: bool = True,
+                 coupling_check: float | None = COUPLING_CHECK):
         self.system = system.validate()
         self.algorithm: Algorithm = make_algorithm(algorithm)
         self.step = float(step)
@@ -119,6 +134,7 @@ class CoSimulation:
         self.tolerance = tolerance
         self.logging = logging
         self.use_kernel = use_kernel
+        self.coupling_check = None if coupling_check in (None, False) else float(coupling_check)
         self.kernel_used = False
         self.parameters = {}
         for k, v in (parameters or {}).items():
@@ -613,6 +629,10 @@ class CoSimulation:
                 s.close()
             for p in plans.values():
                 p.slave = None
+        if failure is None and self.coupling_check is not None and self._port_cols and nrow > 2:
+            failure = self._check_coupling(rec, times, nrow)
+            if failure is not None:
+                nrow = failure.pop("_rows")
         if failure is not None:
             status = failure["kind"]
             message = failure["message"]
@@ -642,6 +662,38 @@ class CoSimulation:
                            wall_time=wall, power_residual=pres, failure=failure, system=self.system.name,
                            algorithm=algo.name, step=h, stats=stats)
 
+
+    def _check_coupling(self, rec, times, nrow):
+        """Power-residual test of each power port over consecutive windows: a residual RMS
+        above `coupling_check` x the RMS of the power carried (+1 W) is reported as a
+        diverged coupling, naming the port's variables and the window's start time."""
+        base = len(self.record)
+        t = times[:nrow]
+        span = t[-1] - t[0]
+        if span <= 0:
+            return None
+        w = max(20, int(round(COUPLING_WINDOW / (span / max(1, nrow - 1)))))
+        for j, (name, *_c) in enumerate(self._port_cols):
+            fo, ei, fi, eo = (rec[:nrow, base + 4 * j + q] for q in range(4))
+            res = fo * ei - fi * eo
+            pw = 0.5 * (np.abs(fo * ei) + np.abs(fi * eo))
+            for a in range(0, nrow - w + 1, w):
+                r = math.sqrt(float(np.mean(res[a:a + w] ** 2)))
+                p = math.sqrt(float(np.mean(pw[a:a + w] ** 2)))
+                ratio = r / (p + 1.0)
+                if ratio > self.coupling_check:
+                    pp = next(q for q in self.system.power_ports if q.name == name)
+                    f, v = self.system.resolve(pp.effort_out)
+                    tt = float(t[a])
+                    return {"kind": "diverged", "fmu": f, "variable": v, "time": tt, "value": ratio,
+                            "_rows": a + 1,
+                            "message": (f"diverged at t = {tt:.6g} s: the coupling at power port '{name}' "
+                                        f"({pp.flow_out} -> {pp.flow_in}, {pp.effort_out} -> {pp.effort_in}) "
+                                        f"is unstable: its power residual is {ratio:.2g} x the power it carries "
+                                        f"(RMS over {t[min(a + w, nrow - 1)] - tt:.3g} s; limit "
+                                        f"{self.coupling_check:g}); use Gauss-Seidel, extrapolation, "
+                                        f"the Iterative algorithm or a smaller step")}
+        return None
 
     # --- compiled fast path -----------------------------------------------------------
     def _kernel_ready(self, fixed):
