@@ -119,6 +119,43 @@ def run_libcosim(fmu_dir, step):
                 dp=data["Hydraulics.p_a"][:m] - data["Hydraulics.p_b"][:m])
 
 
+def table(fmu_dir, steps, repeats=3, stop_time=0.5, j_load=0.32):
+    """Algorithm x step x extrapolation -> NRMSE vs the monolithic FMU, wall time (min of
+    `repeats`), for the closed-loop 20 mm step (docs/coupling.md)."""
+    from eha_cosim.master import CoSimulation, Iterative, closed_loop, monolithic
+    from eha_cosim.results.metrics import nrmse
+    par = {"LoadBench.J_load": j_load, "LoadBench.x_start": X0}
+    inp = {"Controller.x_ref": x_ref, "LoadBench.T_ext": 0.0}
+    rows = []
+    for h in steps:
+        mono = CoSimulation(monolithic(Path(fmu_dir) / "ClosedLoop.fmu"), "gauss-seidel", step=h,
+                            stop_time=stop_time, parameters=par, inputs=inp, record=REC).run()
+        mdp = mono["Hydraulics.p_a"] - mono["Hydraulics.p_b"]
+        for alg in ("jacobi", "gauss-seidel", "iterative"):
+            for ex in (0, 1):
+                wall = math.inf
+                for _ in range(repeats):
+                    a = Iterative() if alg == "iterative" else alg
+                    r = CoSimulation(closed_loop(fmu_dir), a, step=h, stop_time=stop_time, parameters=par,
+                                     inputs=inp, record=REC, extrapolation=ex,
+                                     step_multiples={"Controller": max(1, round(1e-3 / h))}).run()
+                    wall = min(wall, r.wall_time)
+                    if not r.ok:
+                        break
+                if r.ok:
+                    ex_ = nrmse(mono.time, mono["LoadBench.x"], r.time, r["LoadBench.x"])
+                    ep = nrmse(mono.time, mdp, r.time, r["Hydraulics.p_a"] - r["Hydraulics.p_b"])
+                else:
+                    ex_ = ep = math.nan
+                rows.append(dict(h=h, alg=alg, ex=ex, status=r.status, x=ex_, dp=ep, wall=wall,
+                                 mono_wall=mono.wall_time, msg=r.message,
+                                 iters=float(np.mean(r.stats["iterations"])) if "iterations" in r.stats else None))
+                print(f"h={h:<7g} {alg:<13} extrap {ex}  {r.status:<8} x {100 * ex_:8.4f} %  dp {100 * ep:8.4f} %  "
+                      f"wall {wall:6.3f} s ({stop_time / wall:5.1f}x RT)" + (f"  {r.message}" if not r.ok else ""),
+                      flush=True)
+    return rows
+
+
 def main(argv=None):
     from eha_cosim.results.metrics import nrmse
     from eha_cosim.runner.core import DEFAULT_STEP
@@ -126,7 +163,13 @@ def main(argv=None):
     ap.add_argument("--step", type=float, default=None, help="communication step [s] (default: the runner's)")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--fmus", default=str(ROOT / "fmus"))
+    ap.add_argument("--table", action="store_true",
+                    help="algorithm x step x extrapolation table of docs/coupling.md (0.5 s runs)")
+    ap.add_argument("--j-load", type=float, default=0.32, help="with --table: LoadBench.J_load")
     a = ap.parse_args(argv)
+    if a.table:
+        table(a.fmus, [5e-5, 1e-4, 2e-4, 5e-4, 1e-3], a.repeats, j_load=a.j_load)
+        return
     step = a.step or DEFAULT_STEP
     runs = {"ours (Gauss-Seidel)": lambda: run_ours(a.fmus, step),
             "monolithic FMU": lambda: run_ours(a.fmus, step, mono=True),
