@@ -215,3 +215,23 @@ def test_interrupt_while_writing_files(tmp_path, monkeypatch, fmu_dir):
         run_scenario(sc, out, plots=False)
     assert not (out / "summary.json").exists()
     assert not list(out.glob(".*.tmp"))
+
+
+def test_nan_in_a_recorded_output_keeps_result_csv_readable(tmp_path, fmu_dir):
+    """An output that turns NaN and feeds nothing (only recorded): the run is 'diverged'
+    at that time, and result.csv holds the finite rows before it (it reads back)."""
+    ctl = tmp_path / "ctl_diag.fmu"
+    build_fmu(ctl, "Controller", outputs={"u_cmd": (U_CMD, "V"),
+                                          "diag": ("(time >= nan_time ? NAN : x_meas)", "m")},
+              **CONTROLLER)
+    sc = _scenario(tmp_path / "diag.yaml", "fault_diag", fmu=ctl,
+                   params=f", Controller.nan_time: {T_FAULT} s")
+    sc.write_text(sc.read_text() + "record: [Controller.diag]\n")
+    out = tmp_path / "out"
+    proc = _cli("run", sc, "--out", out, "-q", "--no-plots")
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "Controller.diag" in proc.stdout and "not finite" in proc.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "diverged" and s["failure"]["variable"] == "diag"
+    r = read_csv(out / "result.csv")  # no NaN row: it reads back
+    assert r.time[-1] < s["failure"]["time"] <= r.time[-1] + 2e-3

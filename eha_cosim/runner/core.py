@@ -34,8 +34,9 @@ exception: :class:`InputError` (``MasterError`` derives from it).
 Defaults (when the scenario's ``master`` section does not say):
 
 * algorithm Gauss–Seidel;
-* macro step 1e-4 s (:data:`DEFAULT_STEP`);
-* the Controller stepped every ``round(Ts / step)`` macro steps (10 at 1e-4 s: its
+* macro step :data:`DEFAULT_STEP` (2e-4 s; defined in eha_cosim.master, measured in
+  docs/coupling.md);
+* the Controller stepped every ``round(Ts / step)`` macro steps (5 at 2e-4 s: its
   1 kHz sampling; the FMU samples internally too, so any multiple that divides Ts is
   exact) unless the algorithm varies the step;
 * input extrapolation 0 (hold);
@@ -61,7 +62,7 @@ __all__ = ["RunOutcome", "run_scenario", "build_system", "DEFAULT_STEP", "DEFAUL
            "DEFAULT_BOUNDS",
            "STANDARD_RECORD", "default_out_dir", "parse_assignment"]
 
-DEFAULT_STEP = 1e-4
+from ..master.cosim import DEFAULT_STEP  # noqa: E402  (the one place: docs/coupling.md)
 DEFAULT_ALGORITHM = "gauss-seidel"
 
 #: physical bounds by unit (|value| beyond them: the run diverged), tighter than the
@@ -544,7 +545,18 @@ def run_scenario(scenario_or_path, out_dir=None, *, parameters: Mapping | None =
     if not complete:
         meta["message"] = res.message
         meta["failure"] = res.failure
-    result = Result(res.time, dict(res.data), units, meta)
+    r_time, r_data = res.time, dict(res.data)
+    if not complete and r_time.size and r_data:
+        # a divergence to NaN/Inf is recorded in the row where it appears: the files keep
+        # the finite rows before it (the value itself is in summary.json's failure), so
+        # that result.csv reads back as measured data
+        finite = np.all(np.isfinite(np.vstack([np.asarray(v, float) for v in r_data.values()])),
+                        axis=0)
+        if not finite.all():
+            n_ok = int(np.argmin(finite))
+            r_time = r_time[:n_ok]
+            r_data = {k: np.asarray(v)[:n_ok] for k, v in r_data.items()}
+    result = Result(r_time, r_data, units, meta)
 
     checks = [evaluate_check(c, result) for c in scenario.checks]
     if not complete:
