@@ -4,40 +4,21 @@ parameter, and with a held-out file.  Scenarios: scenarios/diagnose/ (which scen
 shows which effect: docs/diagnose.md).  Bounded budgets and a few candidates per test
 keep the runtime at a few minutes; the CLI tries the whole catalogue.
 
-EHA_DIAGNOSE_BLIND=1 also runs the blind matrix (every visible effect x 3 seeds, whole
-catalogue) and prints the hit rate (slow: ~1 min per case on 2 cores)."""
+The blind matrix (every visible effect x 3 seeds, whole catalogue; ~1 min per case on
+2 cores) is an evaluation run on demand: python bench/diagnose_blind.py."""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from eha_cosim.diagnose import EFFECTS, Settings, diagnose, synthesize, write_measured
+from eha_cosim.diagnose.blind import LOAD, LOAD_B, OPEN, gap_halved, random_effect
 from eha_cosim.errors import InputError
 
 ROOT = Path(__file__).resolve().parent.parent
-SC = ROOT / "scenarios" / "diagnose"
-LOAD = SC / "load110_short.yaml"
-LOAD_B = SC / "load110_short_b.yaml"
-OPEN = SC / "open_loop_square_short.yaml"
-
-#: the scenario where each effect shows (docs/diagnose.md)
-VISIBLE_IN = {"friction_asymmetric": OPEN, "entrained_air": LOAD,
-              "pump_low_speed_leakage": LOAD, "cylinder_leakage": LOAD,
-              "drive_delay": LOAD, "torque_limit": LOAD, "structural_compliance": LOAD}
-
-
-def _random_effect(eid, seed):
-    rng = np.random.default_rng(1000 + seed)
-    e = EFFECTS[eid]
-    vals = dict(e.synth_default)
-    for k, (lo, hi) in e.synth_range.items():
-        vals[k] = float(np.exp(rng.uniform(np.log(lo), np.log(hi)))) if lo > 0 and hi / lo > 3 \
-            else float(rng.uniform(lo, hi))
-    return vals
 
 
 def _settings(tmp, candidates=None):
@@ -52,10 +33,6 @@ def _synth(tmp, scenario, name, effects=None, seed=0, parameters=None):
     return path
 
 
-def _halved(before, after, chans=("x", "p_load", "p_a", "p_b")):
-    """The position or pressure gap (above the noise floor) at least halved."""
-    return any(after[c]["excess_rms"] <= 0.5 * before[c]["excess_rms"]
-               for c in chans if c in before and before[c]["significant"])
 
 
 def _summary(label, rep):
@@ -97,33 +74,33 @@ def test_measured_input_errors(tmp):
 
 
 def test_friction_asymmetric_named(tmp):
-    vals = _random_effect("friction_asymmetric", 0)
+    vals = random_effect("friction_asymmetric", 0)
     m = _synth(tmp, OPEN, "fa", {"friction_asymmetric": vals}, seed=11)
     rep = diagnose(OPEN, [m], tmp / "out_fa", _settings(
         tmp, ("friction_asymmetric", "entrained_air", "cylinder_leakage", "drive_delay")), log=None)
     _summary(f"friction_asymmetric {vals}", rep)
     assert rep["missing_effect"] == "friction_asymmetric"
-    assert _halved(rep["gap_before"], rep["gap_after"])
+    assert gap_halved(rep["gap_before"], rep["gap_after"])
     assert Path(rep["model"]).exists() and "extends EHA.LoadBench(" in Path(rep["model"]).read_text()
     for f in ("report.json", "report.md", "channels.png", "residual_by_regime.png"):
         assert (tmp / "out_fa" / f).exists()
 
 
 def test_entrained_air_named(tmp):
-    vals = _random_effect("entrained_air", 0)
+    vals = random_effect("entrained_air", 0)
     m = _synth(tmp, LOAD, "ea", {"entrained_air": vals}, seed=12)
     rep = diagnose(LOAD, [m], tmp / "out_ea", _settings(
         tmp, ("entrained_air", "pump_low_speed_leakage", "structural_compliance", "torque_limit")),
         log=None)
     _summary(f"entrained_air {vals}", rep)
     assert rep["missing_effect"] == "entrained_air"
-    assert _halved(rep["gap_before"], rep["gap_after"])
+    assert gap_halved(rep["gap_before"], rep["gap_after"])
     fitted = rep["candidates"][0]["fitted"]["Hydraulics.entrained_air_fraction"]
     assert abs(fitted["value"] - vals["entrained_air_fraction"]) < 0.3 * vals["entrained_air_fraction"]
 
 
 def test_pump_low_speed_leakage_named_and_held_out(tmp):
-    vals = _random_effect("pump_low_speed_leakage", 0)
+    vals = random_effect("pump_low_speed_leakage", 0)
     m = _synth(tmp, LOAD, "pl", {"pump_low_speed_leakage": vals}, seed=13)
     h = _synth(tmp, LOAD_B, "pl_held", {"pump_low_speed_leakage": vals}, seed=14)
     rep = diagnose(LOAD, [m, h], tmp / "out_pl", _settings(
@@ -131,11 +108,11 @@ def test_pump_low_speed_leakage_named_and_held_out(tmp):
         log=None)
     _summary(f"pump_low_speed_leakage {vals}", rep)
     assert rep["missing_effect"] == "pump_low_speed_leakage"
-    assert _halved(rep["gap_before"], rep["gap_after"])
+    assert gap_halved(rep["gap_before"], rep["gap_after"])
     [held] = rep["held_out"]
     print("  held out:", {c: (round(held["gap_before"][c]["excess_rms"], 9),
                               round(held["gap_after"][c]["excess_rms"], 9)) for c in ("x", "w")})
-    assert _halved(held["gap_before"], held["gap_after"], ("x", "w", "p_load"))
+    assert gap_halved(held["gap_before"], held["gap_after"], ("x", "w", "p_load"))
 
 
 def test_no_effect_with_nominal_mismatch(tmp):
@@ -149,24 +126,3 @@ def test_no_effect_with_nominal_mismatch(tmp):
     assert rep["model"] is None
 
 
-BLIND = os.environ.get("EHA_DIAGNOSE_BLIND") == "1"
-
-
-@pytest.mark.skipif(not BLIND, reason="blind matrix: set EHA_DIAGNOSE_BLIND=1 (slow)")
-def test_blind_matrix(tmp):
-    hits, cases, reductions = 0, 0, []
-    for eid, sc in VISIBLE_IN.items():
-        for seed in range(3):
-            vals = _random_effect(eid, seed)
-            m = _synth(tmp, sc, f"blind_{eid}_{seed}", {eid: vals}, seed=100 + seed)
-            rep = diagnose(sc, [m], tmp / f"blind_{eid}_{seed}", Settings(
-                jobs=2, model_dir=tmp / "models", fmu_dir=tmp / "fmus"), log=None)
-            _summary(f"blind {eid} seed {seed}", rep)
-            ok = rep["missing_effect"] == eid and _halved(rep["gap_before"], rep["gap_after"])
-            hits += ok
-            cases += 1
-            gb, ga = rep["gap_before"], rep["gap_after"]
-            reductions.append(max(1 - ga[c]["excess_rms"] / gb[c]["excess_rms"]
-                                  for c in ("x", "p_load") if gb[c]["excess_rms"] > 0))
-    print(f"\nblind hit rate {hits}/{cases}; median gap reduction {np.median(reductions):.0%}")
-    assert hits / cases >= 0.8
