@@ -22,9 +22,12 @@ checks:
      # 10 %: the response is estimated in bands of 1/24 decade (10 % wide in frequency)
   - {name: bandwidth_3db, metric: bandwidth_3db, signal: x, reference: Controller.x_ref,
      near: 10.8 Hz, tol: 10 %, source: "thesis §4.2.2.2 (frequency response with inertia: -3 dB at 10.8 Hz)",
-     known_miss: "the model's closed-loop resonance is less damped than the bench's
-       (about +3.5 dB near 9 Hz), so the magnitude falls to -3 dB only at about 14 Hz; the
-       thesis also finds that the phase matches and the magnitude differs, and names the
-       bulk modulus (entrained air), friction and structural compliance (ch. 5)"}
+     known_miss: "the model's closed-loop resonance is less damped than the bench's, so the magnitude
+       falls to -3 dB only at about 13.3 Hz (identified drive; 13.9 Hz with the chosen one); no
+       drive tuning within the plausible bounds brings -3 dB within 10 % of 10.8 Hz while
+       keeping -90 deg within 10 % of 9.9 Hz (the model's gap between the two is 3.5-4 Hz, the
+       bench's 0.9 Hz; docs/identification.md); the thesis also finds that the phase matches
+       and the magnitude differs, and names the bulk modulus (entrained air), friction and
+       structural compliance (ch. 5)"}
   - {name: bandwidth_req, metric: bandwidth_3db, signal: x, reference: Controller.x_ref, min: 10 Hz,
      source: "Table 3 (frequency response: 10 Hz at -3 dB or -90 deg)"}

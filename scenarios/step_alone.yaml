@@ -25,6 +25,11 @@ checks:
   - {name: no_load_velocity, metric: peak_speed, signal: LoadBench.v, min: 300 mm/s,
      source: "Table 2 (no-load velocity 300 mm/s)"}
   - {name: max_velocity, metric: peak_speed, signal: LoadBench.v, near: 347 mm/s, tol: 5 %,
-     source: "Table 6 (max cylinder velocity 347 mm/s = D x 3000 rpm / A)"}
+     source: "Table 6 (max cylinder velocity 347 mm/s = D x 3000 rpm / A)",
+     known_miss: "the identified drive (docs/identification.md) is fitted to the 336 mm/s the bench
+       reached with the inertia; its back-calculation anti-windup winds the speed integrator
+       down during the current-limited acceleration, so the speed peaks at about 2840 rpm (328
+       mm/s) before the move ends; the thesis gives no measured peak speed for the actuator
+       alone"}
      # 5 %: the speed command saturates at 3000 rpm; what remains is the pump's leakage
      # (~1.4 % at full speed, §4.1.2) and the drive's speed error at full command

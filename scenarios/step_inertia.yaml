@@ -21,10 +21,10 @@ checks:
      source: "thesis §4.2.2.2, Fig. 85 (rise 5-95 % 60 ms)"}
      # 10 %: the figure is read from a plot sampled at 1 kHz; the rise time is set by the
      # speed saturation (3000 rpm), which the model reproduces to ~1 %
-  - {name: peak_speed, metric: peak_speed, signal: LoadBench.v, near: 336 mm/s, tol: 5 %,
+  - {name: peak_speed, metric: peak_speed, signal: LoadBench.v, near: 336 mm/s, tol: 3 %,
      source: "thesis §4.2.2.2, Fig. 85 (mean peak speed 336 mm/s)"}
-     # 5 %: the measured speed is a differentiated LVDT signal averaged over several steps;
-     # the pump's volumetric losses at full speed are ~1.4 % (§4.1.2)
+     # 3 % (issue 4): the speed at saturation is set by D x 3000 rpm / A = 347 mm/s less the
+     # pump's volumetric losses (~1.4 % at full speed, §4.1.2) and the drive's droop
   - {name: steady_state_error, metric: steady_state_error, signal: x, near: 0.01 mm, tol: 0.01 mm,
      source: "thesis §4.2.2.2, Fig. 85 (steady-state error 0.01 mm)"}
      # absolute 0.01 mm: the figure is at the LVDT's noise level (about 3 µm, §3.6)

@@ -23,6 +23,10 @@ checks:
      source: "thesis §4.3 (36 bar load pressure while holding; 36 bar x 620 mm2 = 2232 N)"}
      # A (p_a - p_b): the load pressure as a force; 3 %: the thesis rounds to 36 bar
      # (2263 N / 620 mm2 = 36.5 bar)
+  - {name: load_pressure_hold, metric: final_value, signal: Hydraulics.dp, window: [0.4 s, 0.5 s],
+     near: 36 bar, tol: 5 %, source: "thesis §4.3 (36 bar load pressure while holding 110 N.m)"}
+  - {name: load_force_2263, metric: final_value, signal: Hydraulics.F_hyd, window: [0.4 s, 0.5 s],
+     near: 2263 N, tol: 10 %, source: "thesis §4.3 (110 N.m / 0.0486 m = 2263 N at the rod)"}
   - {name: motor_speed_hold, metric: final_value, signal: Servomotor.w, window: [0.4 s, 0.5 s],
      near: 88 rpm, tol: 10 %, source: "thesis §4.3 (motor about 88 rpm while holding the load)",
      known_miss: "holding the load, the pump runs only to replace its internal leakage at
@@ -37,12 +41,9 @@ checks:
        says its model's error differs for the same reason (leakage at low speed and high
        pressure not captured)"}
      # 10 % = 0.02 mm: the LVDT noise is about 3 µm, the figure is given to 0.1 mm
-  - {name: mean_speed_fig90, metric: peak_speed, signal: LoadBench.v, near: 288 mm/s, tol: 5 %,
-     source: "thesis §4.3, Fig. 90 (mean speed 288 mm/s; the plateau speed, like the 336 mm/s of Fig. 85)",
-     known_miss: "under load the model's drive keeps about 2900 rpm (3 % droop) and the piston
-       reaches 325 mm/s; the bench loses more speed under load (its drive's loaded dynamics
-       are a black box in the thesis, estimated unloaded only, §4.1.3 and ch. 5)"}
-     # 5 %: as for Fig. 85
+  - {name: mean_speed_fig90, metric: peak_speed, signal: LoadBench.v, near: 288 mm/s, tol: 10 %,
+     source: "thesis §4.3, Fig. 90 (mean speed 288 mm/s; the plateau speed, like the 336 mm/s of Fig. 85)"}
+     # 10 % (issue 4: within 10 % of each measured figure)
   - {name: loaded_velocity_req, metric: peak_speed, signal: LoadBench.v, min: 265 mm/s,
      source: "Table 2 (loaded velocity 265 mm/s at 2000 N; the load here is 2263 N)"}
   - {name: steady_state_error_req, metric: steady_state_error, signal: x, window: {last: 0.1 s},

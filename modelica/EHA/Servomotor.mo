@@ -39,11 +39,11 @@ model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_c
   parameter Real I_max(unit = "A") = 100 "drive current limit: chosen, ~ stall torque 18 N.m / K_t = 103 A (Table 5)";
   parameter Real tau_mech(unit = "s") = 4e-3 "mechanical delay (§4.1.3)";
   parameter Real tau_el(unit = "s") = 2e-3 "electrical delay (§4.1.3)";
-  parameter Real Kp_w(unit = "A.s/rad") = 0.575 "speed-loop proportional gain: chosen, J*200 rad/s/K_t (unknown in thesis, §4.1.3)";
-  parameter Real Ki_w(unit = "A/rad") = 11.5 "speed-loop integral gain: chosen, Kp_w/Ti with Ti = 50 ms (unknown in thesis, §4.1.3; a slow integral reproduces the speed droop under load of §4.3)";
+  parameter Real Kp_w(unit = "A.s/rad") = 0.6312 "identified (eha-cosim identify, docs/identification.md), was 0.575; speed-loop proportional gain: chosen, J*200 rad/s/K_t (unknown in thesis, §4.1.3)";
+  parameter Real Ki_w(unit = "A/rad") = 11.1 "identified (eha-cosim identify, docs/identification.md), was 11.5; speed-loop integral gain: chosen, Kp_w/Ti with Ti = 50 ms (unknown in thesis, §4.1.3; a slow integral reproduces the speed droop under load of §4.3)";
   parameter Real k_aw_w(unit = "1/s") = 200 "speed-loop anti-windup back-calculation gain: chosen, 10/Ti (0 = none)";
-  parameter Real Kp_i(unit = "V/A") = 0.0696 "current-loop proportional gain: chosen, L*2000 rad/s (unknown in thesis)";
-  parameter Real Ki_i(unit = "V/(A.s)") = 70 "current-loop integral gain: chosen, R*2000 rad/s (cancels the L/R pole; unknown in thesis)";
+  parameter Real Kp_i(unit = "V/A") = 0.05398 "identified (eha-cosim identify, docs/identification.md), was 0.0696; current-loop proportional gain: chosen, L*2000 rad/s (unknown in thesis)";
+  parameter Real Ki_i(unit = "V/(A.s)") = 54.29 "identified (eha-cosim identify, docs/identification.md), was 70; current-loop integral gain: chosen, R*2000 rad/s (cancels the L/R pole; unknown in thesis)";
   parameter Real k_aw_i(unit = "1/s") = 1000 "current-loop anti-windup back-calculation gain: chosen, 1/Ti = R/L (0 = none)";
   // --- effect drive_delay: an extra transport delay of the speed command ---
   parameter Boolean use_drive_delay = false "effect drive_delay: add a transport delay of the speed command (structural)" annotation(Evaluate = true);

@@ -7,7 +7,7 @@ model PumpTestBenchLoad "Load and instruments of the pump test bench (thesis §4
   //   Eq. 4.2  K_ilp = (D |w| - Q_out - Q_ext)/|dp|     (flow meter Q_out, drain meter Q_ext)
   //   Eq. 4.3  K_elp = Q_ext/((p_a - p_cdr) + (p_b - p_cdr))
   // (pressure differences below dp_min are guarded, the coefficients are meaningless there).
-  parameter Real k_prv(unit = "m3/(s.Pa)") = 4.3e-10 "proportional relief-valve conductance above its setting: chosen (full pump flow 12.9 l/min at 5 bar override; the thesis notes the valve does not hold the set pressure as the flow increases, Fig. 71)";
+  parameter Real k_prv(unit = "m3/(s.Pa)") = 2.15e-9 "proportional relief-valve conductance above its setting: chosen (full pump flow 12.9 l/min at 1 bar override; the thesis notes the valve does not hold the set pressure as the flow increases, Fig. 71)";
   parameter Real D(unit = "m3/rad") = 6.843662552951501e-7 "pump displacement 4.3 cm3/rev (§3.4), for Eq. 4.2";
   parameter Real dp_min(unit = "Pa") = 1e5 "guard of the denominators of Eq. 4.2/4.3: chosen, 1 bar";
   input Real p_set(unit = "Pa") "valve setting: the pressure difference across the pump held by the valve";

@@ -1,0 +1,8 @@
+"""Identification of the parameters the thesis does not give (drive loop gains, dead
+volume, piston mass, pump mechanical efficiency, motor/pump viscous friction) against
+the thesis's measured figures, through the co-simulation (``run_scenario(parameters=...)``),
+and the validation report (thesis figure vs model).  See docs/identification.md."""
+
+from .core import (PARAMETERS, TARGETS, Identification, evaluate, identify, write_modelica)
+
+__all__ = ["PARAMETERS", "TARGETS", "Identification", "evaluate", "identify", "write_modelica"]

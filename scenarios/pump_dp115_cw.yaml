@@ -1,0 +1,42 @@
+name: pump_dp115_cw
+about: >-
+  Pump characterisation at constant pressure, thesis §4.1.2.2 (Fig. 66, 67): on the pump
+  test bench (EHA.Systems.PumpTestBench: the EHA's servo drive and gear pump, cylinder
+  blocked, a proportional relief valve set to 115 bar across the pump as the load) the
+  speed is ramped from 0 to 3000 rpm in 95 s (0 -> 10 V of drive command), clockwise
+  (w > 0, port A is the outlet). The full 95 s ramp is simulated (about 2 s of run
+  time). The flow meter reads the flow through the valve (PumpBench.Q_out); the dead band
+  is the speed below which no flow leaves the pump (threshold 0.13 l/min = 1 % of the
+  12.9 l/min maximum flow).
+system: monolithic:PumpTestBench
+inputs:
+  Servomotor.u_cmd: {signal: ramp, height: 10 V, duration: 95 s}
+  PumpBench.p_set: 115 bar
+master: {step: 1 ms}
+stop_time: 95 s
+record: [PumpBench.Q_out, PumpBench.dp, PumpBench.K_ilp_meas, PumpBench.K_elp_meas,
+         Hydraulics.Q_leak_ext, Hydraulics.Q_leak_int]
+checks:
+  - {name: dead_band, metric: dead_band, signal: PumpBench.Q_out, speed: Servomotor.w,
+     threshold: 0.13 l/min, direction: positive, near: 250 rpm, tol: 10 %,
+     source: "thesis §4.1.2.2, Fig. 67 (no-flow region about ±250 rpm at 115 bar)",
+     known_miss: "the model's pump leakage is the thesis's Table 7 map: its 115 bar column
+       gives K_ilp = 2.0e-12 and 2.49e-12 m3/(s.Pa) at 320 and 400 rpm, i.e. a leakage flow
+       K_ilp x 115 bar equal to the displacement flow D w up to about 400 rpm, so the
+       model's no-flow region at 115 bar reaches about 430 rpm; none of the identified
+       parameters acts on it (the thesis: the leakage coefficients do not represent the
+       real leakage at low speed and high pressure, ch. 5)"}
+     # 10 %: the figure is read from a plot ("about")
+  - {name: set_pressure, metric: mean, signal: PumpBench.dp, window: [40 s, 95 s],
+     near: 115 bar, tol: 5 %, source: "thesis §4.1.2.2 (pressure difference set to 115 bar)"}
+     # 5 %: the thesis's valves do not hold the set pressure exactly either (Fig. 71)
+  - {name: K_elp_constant_min, metric: min, signal: PumpBench.K_elp_meas, window: [20 s, 95 s],
+     min: 2.25e-13 m3/(s.Pa), source: "thesis §4.1.2.3, Fig. 70 (K_elp = 2.5e-13 m3/s/Pa, constant)"}
+  - {name: K_elp_constant_max, metric: max, signal: PumpBench.K_elp_meas, window: [20 s, 95 s],
+     max: 2.75e-13 m3/(s.Pa), source: "thesis §4.1.2.3, Fig. 70 (K_elp = 2.5e-13 m3/s/Pa, constant)"}
+     # ±10 % of the thesis's mean value
+  - {name: K_ilp_3000rpm, metric: final_value, signal: PumpBench.K_ilp_meas, window: {last: 5 s},
+     near: 1.79e-12 m3/(s.Pa), tol: 10 %,
+     source: "thesis Table 7 (K_ilp at 301-335 rad/s, 115 bar) by Eq. 4.2 on the bench"}
+  - {name: relief_safety, metric: abs_max, signal: PumpBench.dp, max: 210 bar,
+     source: "thesis §3.4 (relief valves at 210 bar)"}
