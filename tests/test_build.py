@@ -296,6 +296,56 @@ def test_state_roundtrip_and_two_instances(fmu_dir, name):
         s.freeInstance()
 
 
+@pytest.mark.parametrize("rtol,tol", [(1e-9, 1e-6), (None, 1e-4)])
+def test_result_independent_of_last_ulp_of_communication_times(fmu_dir, rtol, tol):
+    """The Servomotor's cascaded delays (4 ms on the command, 2 ms on the current
+    reference that depends on it) make every command jump (1 ms grid) arrive at
+    t_c + tau, within rounding of a later communication point: an ulp before or after it
+    depending on how the importer computes its times. Stepped with t = k*h, with summed h
+    (accumulated rounding) and with libcosim's integer-ns time / 1e9, the results must
+    agree to solver tolerance (before the fix: 0.126 / 0.0054 relative at rtol 1e-9, not
+    converging with the tolerance; measured after: ~1e-13)."""
+    from fmpy import read_model_description, extract
+    from fmpy.fmi2 import FMU2Slave
+    path = fmu_dir / "Servomotor.fmu"
+    md = read_model_description(str(path))
+    unzip = extract(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    n, h = 2000, 1e-4
+
+    def run(times):
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier="Servomotor", instanceName="u")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        if rtol is not None:
+            s.setReal([vr["solver.rtol"], vr["solver.atol"]], [rtol, rtol])
+        s.enterInitializationMode()
+        s.setReal([vr["u_cmd"], vr["T_load"]], [0.0, 0.0])
+        s.exitInitializationMode()
+        out = []
+        for k in range(n):
+            s.setReal([vr["u_cmd"]], [3.0 if (k // 10) % 7 < 3 else -1.0])  # 1 ms sample grid
+            s.doStep(times[k], times[k + 1] - times[k])
+            out.append(s.getReal([vr["w"], vr["i"]]))
+        s.terminate()
+        s.freeInstance()
+        return np.array(out)
+
+    summed = [0.0]
+    for _ in range(n):
+        summed.append(summed[-1] + h)
+    bases = {"k*h": [k * h for k in range(n + 1)], "summed": summed,
+             "integer ns": [(k * 100000) / 1e9 for k in range(n + 1)]}
+    assert bases["k*h"] != summed and bases["k*h"] != bases["integer ns"]   # they do differ
+    res = {name: run(t) for name, t in bases.items()}
+    ref = res["k*h"]
+    scale = np.max(np.abs(ref), axis=0)
+    assert np.all(scale > 10.0)   # w ~ 42 rad/s, i ~ 40 A
+    for name in ("summed", "integer ns"):
+        rel = np.max(np.abs(res[name] - ref), axis=0) / scale
+        assert np.all(rel <= tol), (name, rel)
+
+
 def test_source_fmu_rebuild_gives_same_results(fmu_dir, tmp_path):
     """The sources/ in the FMU are complete: fmpy's cmake build of them reproduces the
     shipped binary's results exactly."""

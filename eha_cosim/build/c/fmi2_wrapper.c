@@ -76,6 +76,7 @@ typedef struct {
     int cache_valid, init_valid;
     double y[NYA], xdot[NXA], d[NDA], d0[NDA], e[NDA], zn[NZA], xt[NXA];
     double hlim;
+    double t_goal;      /* end of the current eha_ros_integrate call (for cb_limit) */
     int warned_tau0, warned_overflow;
     /* delay history */
     eha_hist_t hist;
@@ -297,14 +298,35 @@ static double cb_limit(void* ctx, double t, double h, int* bp)
     for (int i = 0; i < EHA_ND; i++) {
         const double tau = m->tau[i];
         if (!(tau > 0.0)) continue;
+        /* The comparisons use the expressions of the lookup (eha_hist_eval: a jump
+           stored at tj is "at" the query time t iff |tj - (t - tau)| <= snap(t)), so that
+           the step limit and the lookup always agree on where a jump arrives. */
         const double snap = EHA_HIST_SNAP(t, tau);
-        double tj = eha_hist_next_jump(&m->hist, t - tau + snap, t + h - tau + snap, i);
-        if (tj < HUGE_VAL) {
-            double hc = (tj + tau) - t;
-            /* a jump that arrives within rounding of t is arriving now: the history
-               lookup at t already snaps to it (right-hand value at a step start), so a
-               step of a few ulps towards it would only underflow */
-            if (hc > 4.0 * snap && hc <= hn) { hn = hc; *bp = 1; }
+        const double qg = m->t_goal - tau, sg = EHA_HIST_SNAP(m->t_goal, tau);
+        const double te = t + h;
+        /* jumps the lookup at t does not see yet, up to those it sees at the end of the
+           step (at the goal when the step ends there) */
+        double b = (te - tau) + EHA_HIST_SNAP(te, tau);
+        if (te >= m->t_goal - sg) b = fmax(b, qg + sg);
+        const double tj = eha_hist_next_jump(&m->hist, (t - tau) + snap, b, i);
+        if (tj == HUGE_VAL) continue;
+        /* a jump arriving within rounding of the end of the call (a communication point
+           or sample instant) arrives exactly there, whichever side of it the rounding of
+           t_c + tau fell on (the importer's times may be an ulp off): the step ends at
+           the goal as a breakpoint (left and right limits stored) */
+        const int at_goal = (tj >= qg - sg && tj <= qg + sg);
+        const double hc = at_goal ? m->t_goal - t : (tj + tau) - t;
+        /* (a jump within rounding of t is excluded by the window: the lookup at t already
+           gives its right-hand value; a step near the solver's minimum is never asked for) */
+        const double hmin = 16.0 * DBL_EPSILON * fmax(fabs(t), fabs(m->t_goal));
+        if (hc > 2.0 * hmin && hc <= hn) { hn = hc; *bp = 1; }
+        else if (hc > hn) {
+            /* arriving within rounding after the end of the step (e.g. a step halved to a
+               midpoint that is t_c + tau up to an ulp): the lookup at the end sees it, so
+               it is a breakpoint too (left/right limits stored, and the solver must not
+               reuse the left-limit derivative as the next step's start) */
+            const double tn = (hn == m->t_goal - t) ? m->t_goal : t + hn;
+            if (tj <= (tn - tau) + EHA_HIST_SNAP(tn, tau)) *bp = 1;
         }
     }
     return hn;
@@ -313,7 +335,20 @@ static double cb_limit(void* ctx, double t, double h, int* bp)
 static int cb_accept(void* ctx, double t, const double* x, int breakpoint)
 {
     inst_t* m = (inst_t*)ctx;
-    if (!breakpoint) return record_history(m, t, x, 0);
+    if (!breakpoint) {
+        /* fallback (cb_limit normally flags these as breakpoints): a delayed jump may
+           arrive within rounding of t without having limited the step: if the
+           delayed values differ on the two sides of t, it is a jump all the same and
+           must be stored as one, or the result would depend on that ulp */
+        double dl[NDA], dr[NDA], e[NDA];
+        eval_d(m, t, 1, dl);
+        eval_d(m, t, 0, dr);
+        if (EHA_ND == 0 || memcmp(dl, dr, sizeof(double) * (size_t)EHA_ND) == 0)
+            return record_history(m, t, x, 0);
+        if (call_model(m, (cfun_t)eha_dly, t, x, m->z, dl, e)) return -1;
+        eha_hist_push(&m->hist, t, e, 0);
+        return record_history(m, t, x, 1);
+    }
     /* a delayed input jumps at t: the delayed expressions may jump with it, so store the
        left limit and then the right value (a jump, delayed exactly, instead of a ramp from
        the previous sample) */
@@ -1095,6 +1130,7 @@ static fmi2Status advance(inst_t* m, double tstop)
         s->atol = m->solver[EHA_SOLVER_ATOL];
         s->hmax = m->solver[EHA_SOLVER_HMAX];
         s->hlim = m->hlim;
+        m->t_goal = tstop;
         int rc = eha_ros_integrate(s, &m->t, tstop, m->x, m->h_mem, m->disc);
         m->disc = 0;
         m->cache_valid = 0;
@@ -1102,7 +1138,8 @@ static fmi2Status advance(inst_t* m, double tstop)
     } else {
         m->t = tstop;
         m->cache_valid = 0;
-        if (record_history(m, m->t, m->x, 0)) {
+        /* as after a solver step: a delayed jump arriving at tstop is stored as a jump */
+        if (cb_accept(m, m->t, m->x, 0)) {
             logmsg(m, fmi2Error, "doStep: eha_dly failed at t = %.17g", m->t);
             m->mode = MODE_ERROR;
             return fmi2Error;

@@ -426,13 +426,16 @@ void eha_hist_eval(const eha_hist_t* h, const double* tau, double t, int side, d
         const double snap = EHA_HIST_SNAP(t, tau[i]);
         int jr = hist_find(h, q + snap, 2 * i);
         if (jr < 0) { d[i] = eha_hist_values(h, 0)[i]; continue; }
-        const double tj = eha_hist_time(h, jr);
-        if (tj >= q - snap && jr > 0 && eha_hist_time(h, jr - 1) == tj) {
-            /* a jump at the query time (within rounding) */
-            if (side == 0) { d[i] = eha_hist_values(h, jr)[i]; continue; }
-            int jl = jr;
-            while (jl > 0 && eha_hist_time(h, jl - 1) == tj) jl--;
-            d[i] = eha_hist_values(h, jl)[i];
+        /* jumps at the query time (within rounding, [q - snap, q + snap]): all of them
+           arrive now, as the step limit (cb_limit) sees it: e.g. a delayed jump stored
+           an ulp before a communication point where an input jumps. Right limit: after
+           the latest (the last sample in the window), left limit: before the earliest
+           (the first sample of its duplicate group), whatever lies between them. */
+        int g = -1;
+        for (int k = jr; k > 0 && eha_hist_time(h, k) >= q - snap; k--)
+            if (eha_hist_time(h, k - 1) == eha_hist_time(h, k)) g = k - 1;
+        if (g >= 0) {
+            d[i] = eha_hist_values(h, side == 0 ? jr : g)[i];
             continue;
         }
         int j = jr;  /* last index with time <= q: at or just before jr */
