@@ -51,15 +51,16 @@ OFF_GRID = {"Servomotor.tau_mech": 0.00405, "Servomotor.tau_el": 0.00205, "Servo
 
 def test_libcosim_jacobi_matches_master(scenario):
     """libcosim's fixed-step algorithm on our component FMUs and our connection graph =
-    our Jacobi at the same step, up to where the communication points differ: libcosim's
-    are integer ns / 1e9, ours t0 + n*h, an ulp apart at 621 of 2000 points. That is
-    round-off (1e-14) until the piston reverses (~0.12 s), where the embedded adaptive
-    solvers amplify it, except when a transport delay of the Servomotor (1, 2, 4 ms)
-    makes a jump arrive exactly on a communication point: the ulp then decides on which
-    side it lands (nominal delays: up to 1.4 % of the p_a swing from t = 0.056 s)."""
+    our Jacobi at the same step. The communication points differ (libcosim's are integer
+    ns / 1e9, ours t0 + n*h, an ulp apart at 621 of 2000 points), and the FMUs' results
+    must not depend on that ulp, also where a transport delay of the Servomotor (1, 2,
+    4 ms) makes a jump arrive exactly on a communication point (tests/test_build.py::
+    test_result_independent_of_last_ulp_of_communication_times): measured agreement
+    3e-14 of each swing over the whole run, for nominal and off-grid delays; 1e-12
+    leaves a margin of 30 for round-off in the adaptive solvers."""
     from eha_cosim.exchange.libcosim import run_libcosim
     from eha_cosim.runner import build_system
-    for extra, early_tol, tol in ((OFF_GRID, 1e-12, 2e-4), ({}, None, 5e-2)):
+    for extra, early_tol, tol in ((OFF_GRID, 1e-12, 1e-12), ({}, 1e-12, 1e-12)):
         sc = dataclasses.replace(scenario, parameters={**scenario.parameters, **extra})
         ours = _jacobi_master(sc)
         lc = run_libcosim(build_system(sc), step=1e-4, stop_time=T_SHORT,
