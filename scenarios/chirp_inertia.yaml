@@ -3,9 +3,10 @@ about: >-
   Closed-loop frequency response with the 0.32 kg.m2 inertia: a +-4 mm position chirp
   from 0.1 to 15 Hz around mid stroke, K_p = 45000 rad/s/m (thesis §4.2.2.2 frequency
   response: -3 dB at 10.8 Hz, -90 deg at 9.9 Hz). The thesis sweeps in 60 s; this sweep
-  takes 15 s because the figures measured do not change: -3 dB at 13.93 / 13.88 Hz and
-  -90 deg at 9.68 / 9.68 Hz with 60 s / 15 s (co-simulation, 1e-4 s; the monolithic
-  FMU with 60 s: 13.93 Hz, 9.64 Hz), about 1.5 s of run time instead of 7 s.
+  takes 15 s because the figures measured do not change: -3 dB at 13.35 / 13.30 Hz and
+  -90 deg at 9.48 / 9.49 Hz with 60 s / 15 s (co-simulation, 1e-4 s, identified drive of
+  docs/identification.md; with the chosen drive 13.93 / 13.88 Hz and 9.68 / 9.68 Hz),
+  about 4 s of run time instead of 11 s.
 system: closed_loop
 parameters:
   LoadBench.J_load: 0.32 kg.m2

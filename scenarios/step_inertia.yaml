@@ -30,10 +30,12 @@ checks:
      # absolute 0.01 mm: the figure is at the LVDT's noise level (about 3 µm, §3.6)
   - {name: settling_time_fig85, metric: settling_time, signal: x, band: 1 %, near: 58 ms, tol: 25 %,
      source: "thesis §4.2.2.2, Fig. 85 (settling 58 ms)",
-     known_miss: "the model overshoots (about 5.5 %) and rings on the 145 kg oil-column mode, so it
-       enters the 1 % band only after about 0.165 s; the measurement undershoots instead
-       (thesis: 'measurement undershoots where the model overshoots'), which the thesis
-       attributes to bulk modulus, friction and structural effects the nominal model lacks"}
+     known_miss: "the model overshoots (about 4.6 %) and rings on the 145 kg oil-column mode, so it enters
+       the 1 % band only after about 0.17 s (identified drive; 0.165 s with the chosen one, no
+       plausible drive tuning brings it near 58 ms, docs/identification.md); the measurement
+       undershoots instead (thesis: 'measurement undershoots where the model overshoots'),
+       which the thesis attributes to bulk modulus, friction and structural effects the nominal
+       model lacks"}
   # the requirements (Table 3)
   - {name: rise_time_req, metric: rise_time, signal: x, max: 120 ms, source: "Table 3 (rise time 0.120 s)"}
   - {name: settling_time_req, metric: settling_time, signal: x, band: 1 %, max: 240 ms,

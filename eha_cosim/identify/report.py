@@ -101,10 +101,36 @@ def _row(runs, scen, check):
     unit = _value_unit(c["metric"], c["signal"], opts, o.result.units)
     err = ""
     if isinstance(c.get("value"), (int, float)) and c.get("near"):
-        err = f"{(c['value'] - c['near']) / abs(c['near']) * 100:+.1f} %"
+        err = f"{(c['value'] / c['near'] - 1) * 100:+.1f} %"
+    if unit == "m3/s":  # flows in the unit of the thesis's flow meters
+        f = 6e4
+        c = dict(c, value=None if c.get("value") is None else c["value"] * f,
+                 near=None if c.get("near") is None else c["near"] * f,
+                 min=None if c.get("min") is None else c["min"] * f,
+                 max=None if c.get("max") is None else c["max"] * f,
+                 tol=c.get("tol") if c.get("tol_relative") or c.get("tol") is None else c["tol"] * f)
+        unit = "l/min"
     return {"value": format_value(c.get("value"), unit), "limit": _limit_text(c, unit),
             "status": _STATUS.get(c["status"], c["status"]), "error": err,
             "reason": _one_line(c.get("known_miss")), "check": c}
+
+
+def _bode_with_thesis_marks(runs, out_root: Path) -> None:
+    """Redraw the inertia chirp's bode.png with the thesis's -3 dB / -90 deg marks next to
+    the model's."""
+    if "chirp_inertia" not in runs:
+        return
+    from ..results.files import write_plots
+    o, _ = runs["chirp_inertia"]
+    m = o.summary.get("metrics", {})
+    marks = {"thesis -3 dB 10.8 Hz": 10.8, "thesis -90° 9.9 Hz": 9.9}
+    if m.get("bandwidth_3db [Hz]"):
+        marks[f"model -3 dB {m['bandwidth_3db [Hz]']:.2f} Hz"] = m["bandwidth_3db [Hz]"]
+    if m.get("phase_90_frequency [Hz]"):
+        marks[f"model -90° {m['phase_90_frequency [Hz]']:.2f} Hz"] = m["phase_90_frequency [Hz]"]
+    write_plots(o.result, out_root / "chirp_inertia", title="chirp_inertia: model vs thesis marks",
+                chirp_input="Controller.x_ref", chirp_output=o.result.resolve("x") or "LoadBench.x",
+                marks=marks)
 
 
 def write_validation(path: Path | None = None, progress=print) -> Path:
@@ -143,6 +169,7 @@ def write_validation(path: Path | None = None, progress=print) -> Path:
             L.append(f"| {req} | {r['value']} | {r['limit']} | {r['status']} | `{scen}::{check}` | {r['reason']} |")
     img_dir = path.parent / "validation"
     img_dir.mkdir(parents=True, exist_ok=True)
+    _bode_with_thesis_marks(runs, out_root)
     L += ["", "## Plots", ""]
     for scen, png, title in PLOTS:
         src = out_root / scen / png
