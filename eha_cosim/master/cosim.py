@@ -45,8 +45,8 @@ _BIG = sys.float_info.max
 #: carries means the coupling is unstable (e.g. Jacobi on the piston alone: the exchanged
 #: values alternate step by step while staying inside any physical bound); measured on the
 #: EHA (docs/coupling.md): <= 0.32 for every run within 2 % of the monolithic model,
-#: >= 0.57 for every run off by more (up to thousands of %)
-COUPLING_CHECK = 0.5
+#: >= 0.5 for every run off by more (up to thousands of %); 0.4 sits between
+COUPLING_CHECK = 0.4
 COUPLING_WINDOW = 0.01   # s, at least 20 macro steps
 
 
