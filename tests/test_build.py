@@ -4,11 +4,12 @@ Accuracy claims and their tolerances:
 * component FMU vs a tight reference integration of the same causal equations (CasADi
   CVODES at rtol 1e-12, or scipy Radau at rtol 1e-10 for models with delays) with the
   same input/delay/sampling semantics: relative error <= 1e-4 (issue #2), with the
-  FMU's solver at rtol = atol = 1e-8.  At its default rtol 1e-6 the embedded
-  Rosenbrock 2(3) reaches ~3e-4 on the end-stop impact of LoadBench (a 1 kHz contact
-  transient sampled at 10 kHz) and converges to the reference as the tolerance is
-  tightened (5e-6 at 1e-9): the check is on the integration of the equations, the
-  tolerance a user chooses is theirs (``solver.rtol``);
+  FMU's solver at rtol = atol = 1e-9 (measured: Servomotor 2.2e-7, Hydraulics 1.2e-7,
+  LoadBench 2.5e-5, Controller 0). At its default rtol 1e-6 the embedded Rosenbrock
+  2(3) reaches 1.4e-3 on the end-stop impact of LoadBench (a 1 kHz contact transient
+  sampled at 10 kHz; 2e-5 and 9e-6 for Servomotor and Hydraulics) and converges to the
+  reference as the tolerance is tightened: the check is on the integration of the
+  equations; the tolerance a user chooses is theirs (``solver.rtol``);
 * fmpy vs libcosim on the same FMU: identical arithmetic, so agreement to 1e-12.
 """
 
@@ -185,7 +186,7 @@ COMPONENT_RUNS = {  # fixed inputs, stop time: each exercises the component's no
 }
 
 
-TIGHT = {"solver.rtol": 1e-8, "solver.atol": 1e-8}
+TIGHT = {"solver.rtol": 1e-9, "solver.atol": 1e-9}
 
 
 def _simulate_fmpy(path, inputs, stop, dt=1e-4, **kw):
