@@ -25,6 +25,9 @@ from xml.sax.saxutils import quoteattr
 
 import casadi as ca
 import fmpy
+import numpy as np
+
+from eha_cosim.build.cdriver import c_cost, compile_driver, write_data
 
 C_DIR = Path(__file__).resolve().parents[1] / "eha_cosim" / "build" / "c"
 FMI_HEADERS = Path(os.path.dirname(fmpy.__file__)) / "c-code"
@@ -269,53 +272,12 @@ def build_fmu(m: FakeModel, out_dir: Path) -> Path:
     return fmu
 
 
-_BENCH_C = r"""
-#include <dlfcn.h>
-#include <stdio.h>
-#include <stdlib.h>
-#include <time.h>
-#include "fmi2Functions.h"
-static void lg(fmi2ComponentEnvironment e, fmi2String n, fmi2Status s, fmi2String c, fmi2String m, ...)
-{ (void)e; (void)n; (void)s; (void)c; fprintf(stderr, "%s\n", m); }
-int main(int argc, char** argv) {
-    void* h = dlopen(argv[1], RTLD_NOW);
-    if (!h) { fprintf(stderr, "%s\n", dlerror()); return 2; }
-    int n = atoi(argv[3]); double dt = atof(argv[4]); unsigned int vin = (unsigned)atoi(argv[5]);
-    double amp = atof(argv[6]), base = atof(argv[7]); unsigned int vout = (unsigned)atoi(argv[8]);
-    fmi2InstantiateTYPE* inst = (fmi2InstantiateTYPE*)dlsym(h, "fmi2Instantiate");
-    fmi2SetupExperimentTYPE* setup = (fmi2SetupExperimentTYPE*)dlsym(h, "fmi2SetupExperiment");
-    fmi2EnterInitializationModeTYPE* ent = (fmi2EnterInitializationModeTYPE*)dlsym(h, "fmi2EnterInitializationMode");
-    fmi2ExitInitializationModeTYPE* ext = (fmi2ExitInitializationModeTYPE*)dlsym(h, "fmi2ExitInitializationMode");
-    fmi2DoStepTYPE* step = (fmi2DoStepTYPE*)dlsym(h, "fmi2DoStep");
-    fmi2SetRealTYPE* setr = (fmi2SetRealTYPE*)dlsym(h, "fmi2SetReal");
-    fmi2GetRealTYPE* getr = (fmi2GetRealTYPE*)dlsym(h, "fmi2GetReal");
-    fmi2CallbackFunctions cb = {lg, calloc, free, NULL, NULL};
-    fmi2Component c = inst("b", fmi2CoSimulation, argv[2], "", &cb, 0, 0);
-    if (!c) return 3;
-    setup(c, 0, 0.0, 0.0, 0, 0.0); ent(c); ext(c);
-    struct timespec a, b; double t = 0, y = 0, acc = 0;
-    clock_gettime(CLOCK_MONOTONIC, &a);
-    for (int k = 0; k < n; k++) {
-        double u = base + amp * ((k / 7) % 2 ? 1.0 : -1.0);
-        setr(c, &vin, 1, &u);
-        if (step(c, t, dt, 1) != fmi2OK) { fprintf(stderr, "doStep failed at %g\n", t); return 4; }
-        t += dt; getr(c, &vout, 1, &y); acc += y;
-    }
-    clock_gettime(CLOCK_MONOTONIC, &b);
-    printf("%.6f %.17g\n", ((b.tv_sec - a.tv_sec) * 1e9 + (b.tv_nsec - a.tv_nsec)) / 1e3 / n, acc);
-    return 0;
-}
-"""
-
-
 def bench_dostep(fmu_build_dir: Path, m: FakeModel, n_steps: int, dt: float, input_name: str,
                  base: float, amp: float, output_name: str) -> float:
-    """C-side cost in microseconds of set input + doStep + get output (square-wave input)."""
-    src = fmu_build_dir / "bench.c"
-    src.write_text(_BENCH_C)
-    exe = fmu_build_dir / "bench"
-    subprocess.run(["gcc", "-O2", f"-I{FMI_HEADERS}", str(src), "-o", str(exe), "-ldl"], check=True)
+    """C-side cost in microseconds of set input + doStep + get output (square-wave input),
+    measured with the driver of eha_cosim/build/cdriver.py."""
+    u = np.array([[base + amp * (1.0 if (k // 7) % 2 else -1.0)] for k in range(n_steps)])
+    data = fmu_build_dir / "bench.bin"
+    write_data(data, [], [], [m.vr[input_name]], [m.vr[output_name]], u, dt)
     lib = fmu_build_dir / "binaries" / "linux64" / f"{m.name}.so"
-    r = subprocess.run([str(exe), str(lib), m.guid, str(n_steps), repr(dt), str(m.vr[input_name]),
-                        repr(amp), repr(base), str(m.vr[output_name])], capture_output=True, text=True, check=True)
-    return float(r.stdout.split()[0])
+    return c_cost(compile_driver(fmu_build_dir), lib, m.guid, data, repeats=1)
