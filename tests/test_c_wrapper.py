@@ -68,8 +68,7 @@ def chamber_model(name="Chamber", with_delay=True, with_disc=True) -> FakeModel:
         x_names=["p_c", "x_pos", "v_pos"], u_names=["Q_in"], p_names=P_NAMES,
         z_names=["Q_ctl"] if nz else [],
         y_names=["p_bar", "x_out", "Q_cv", "x_delayed", "Q_ctl_out"],
-        p_start=P_START, u_start=[1e-5], x_nominal=[1e7, 1e-2, 1e-1],
-        time_dependent=False)
+        p_start=P_START, u_start=[1e-5], x_nominal=[1e7, 1e-2, 1e-1])
 
 
 def controller_model() -> FakeModel:
@@ -87,7 +86,7 @@ def controller_model() -> FakeModel:
         tau=ca.vertcat(p[1]), clk=ca.vertcat(0.0, 1e-3),
         x_names=[], u_names=["x_ref", "x_meas"], p_names=["Kp", "tau"], z_names=["u_z"],
         y_names=["u_cmd", "x_meas_delayed"], p_start=[45000.0, 2.5e-3], u_start=[0.0, 0.0],
-        x_nominal=[], time_dependent=False)
+        x_nominal=[])
 
 
 def u_signal(k: int) -> float:
@@ -461,7 +460,7 @@ def lag_model() -> FakeModel:
         xdot=p[0] * (d - x), y=ca.vertcat(x[0], d[0]), e=ca.vertcat(u[0]), zn=ca.SX(0, 1),
         x0=ca.vertcat(0.0), z0=ca.SX(0, 1), tau=ca.vertcat(p[1]), clk=ca.vertcat(0.0, 0.0),
         x_names=["x"], u_names=["u"], p_names=["a", "tau"], z_names=[], y_names=["y", "u_delayed"],
-        p_start=[2000.0, 1.3e-3], u_start=[0.25], x_nominal=[1.0], time_dependent=False)
+        p_start=[2000.0, 1.3e-3], u_start=[0.25], x_nominal=[1.0])
 
 
 def test_delayed_jumps_exact(build_dir):
