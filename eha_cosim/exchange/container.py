@@ -182,14 +182,7 @@ def _write_md(fmu: Path, md, mvs, feedthrough: dict, version: int = 2):
                          numberOfEventIndicators="0")
     etree.SubElement(root, "CoSimulation", modelIdentifier=cs.modelIdentifier,
                      canHandleVariableCommunicationStepSize="true", canNotUseMemoryManagementFunctions="true")
-    units = sorted({m.unit for m in mvs if m.unit})
-    if units:
-        ud = etree.SubElement(root, "UnitDefinitions")
-        for u in units:
-            etree.SubElement(ud, "Unit", name=u)
-    de = md.defaultExperiment
-    etree.SubElement(root, "DefaultExperiment", startTime=str(de.startTime), stopTime=str(de.stopTime),
-                     stepSize=str(de.stepSize))
+    _add_units_and_experiment(root, md, mvs)
     mvx = etree.SubElement(root, "ModelVariables")
     index = {}
     for i, m in enumerate(mvs):
@@ -218,6 +211,20 @@ def _write_md(fmu: Path, md, mvs, feedthrough: dict, version: int = 2):
     _rezip(fmu, items, root)
 
 
+def _add_units_and_experiment(root, md, mvs):
+    """<UnitDefinitions> (the units the variables use) and the container's <DefaultExperiment>:
+    the same elements, in the same place, in an FMI 2.0 and an FMI 3.0 model description."""
+    from lxml import etree
+    units = sorted({m.unit for m in mvs if m.unit})
+    if units:
+        ud = etree.SubElement(root, "UnitDefinitions")
+        for u in units:
+            etree.SubElement(ud, "Unit", name=u)
+    de = md.defaultExperiment
+    etree.SubElement(root, "DefaultExperiment", startTime=str(de.startTime), stopTime=str(de.stopTime),
+                     stepSize=str(de.stepSize))
+
+
 def _rezip(fmu, items, root):
     import zipfile
     from lxml import etree
@@ -236,14 +243,7 @@ def _write_fmi3_md(fmu, md, mvs, feedthrough, items):
     etree.SubElement(root, "CoSimulation", modelIdentifier=md.coSimulation.modelIdentifier,
                      canHandleVariableCommunicationStepSize="true",
                      fixedInternalStepSize=repr(float(md.coSimulation.fixedInternalStepSize)))
-    units = sorted({m.unit for m in mvs if m.unit})
-    if units:
-        ud = etree.SubElement(root, "UnitDefinitions")
-        for u in units:
-            etree.SubElement(ud, "Unit", name=u)
-    de = md.defaultExperiment
-    etree.SubElement(root, "DefaultExperiment", startTime=str(de.startTime), stopTime=str(de.stopTime),
-                     stepSize=str(de.stepSize))
+    _add_units_and_experiment(root, md, mvs)
     mvx = etree.SubElement(root, "ModelVariables")
     vr = {}
     for i, m in enumerate(mvs):
