@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["InputError", "suggest"]
+__all__ = ["InputError", "read_input_file", "suggest"]
 
 
 class InputError(Exception):
@@ -65,6 +65,26 @@ class InputError(Exception):
 
     def __reduce__(self):
         return (InputError, (self.message, self.file, self.line, self.key))
+
+
+def read_input_file(path, expected: str, max_bytes: int | None = None) -> tuple[str, bytes]:
+    """``(name, content)`` of a user's input file.  A missing, unreadable or (with
+    ``max_bytes``) too large file, or a directory, is an :class:`InputError` naming it;
+    ``expected`` says what it should be (``"a CSV file"``)."""
+    name = os.fspath(path)
+    try:
+        if max_bytes is not None:
+            size = os.path.getsize(name)
+            if size > max_bytes:
+                raise InputError(f"file too large ({size} bytes)", name)
+        with open(name, "rb") as fh:
+            return name, fh.read()
+    except FileNotFoundError:
+        raise InputError("file not found", name) from None
+    except IsADirectoryError:
+        raise InputError(f"is a directory, expected {expected}", name) from None
+    except OSError as e:
+        raise InputError(f"cannot read: {e.strerror or e}", name) from None
 
 
 def suggest(word, choices) -> str:

@@ -24,13 +24,12 @@ are kept in ``result.meta["header_units"]``.  Writing is atomic.
 from __future__ import annotations
 
 import math
-import os
 import re
 from typing import Iterable, Mapping
 
 import numpy as np
 
-from ..errors import InputError, suggest
+from ..errors import InputError, read_input_file, suggest
 from ..units import describe_dimension, parse_unit, dimension_of, to_unit
 from .atomic import atomic_open
 from .channels import (CHANNEL_DISPLAY_UNITS, CHANNEL_SI_UNITS, STANDARD_CHANNELS,
@@ -63,19 +62,7 @@ def read_csv(path, required: Iterable[str] = (), *, time_column: str = "time") -
     it.  Every error is an :class:`InputError` naming the file, the line (row) and the
     column.
     """
-    name = os.fspath(path)
-    try:
-        size = os.path.getsize(name)
-        if size > _MAX_BYTES:
-            raise InputError(f"file too large ({size} bytes)", name)
-        with open(name, "rb") as fh:
-            raw = fh.read()
-    except FileNotFoundError:
-        raise InputError("file not found", name) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, expected a CSV file", name) from None
-    except OSError as e:
-        raise InputError(f"cannot read: {e.strerror or e}", name) from None
+    name, raw = read_input_file(path, "a CSV file", _MAX_BYTES)
     return parse_csv_text(raw, name, required, time_column=time_column)
 
 

@@ -14,7 +14,7 @@ from typing import Any, Iterable
 import yaml
 from yaml.constructor import SafeConstructor
 
-from ..errors import InputError, suggest
+from ..errors import InputError, read_input_file, suggest
 
 __all__ = ["Y", "load_yaml", "load_yaml_file", "plain", "from_plain", "suggest"]
 
@@ -169,17 +169,7 @@ def load_yaml(text: str, file: str | None = None) -> Y:
 
 def load_yaml_file(path) -> Y:
     """Read and parse a YAML file (errors name the file)."""
-    import os
-    name = os.fspath(path)
-    try:
-        with open(name, "rb") as fh:
-            data = fh.read()
-    except FileNotFoundError:
-        raise InputError("file not found", name) from None
-    except IsADirectoryError:
-        raise InputError("is a directory, expected a YAML file", name) from None
-    except OSError as e:
-        raise InputError(f"cannot read: {e.strerror or e}", name) from None
+    name, data = read_input_file(path, "a YAML file")
     return load_yaml(data, name)
 
 
