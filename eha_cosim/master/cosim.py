@@ -233,6 +233,17 @@ class CoSimulation:
     def read(self, p, t):
         p.slave.get_real(p.rd, t)
 
+    def _pass_at(self, order, t, sources_only=False):
+        """One pass over the FMUs in ``order`` at time t: each one's inputs from their
+        sources (one setReal), then its outputs (one getReal): all of them, or with
+        ``sources_only`` only those other FMUs read (before exitInitializationMode)."""
+        for p in order:
+            mv = self._mv
+            for d, s, sf in p.pairs:
+                mv[d] = mv[s]
+            p.slave.set_real(p.wr, t)
+            p.slave.get_real(p.rd_src if sources_only else p.rd, t)
+
     def save(self, slot, t=None):
         for p in self.fast:
             p.slave.save_state(slot, t)
@@ -522,23 +533,13 @@ class CoSimulation:
             # controller) sees its sources' start outputs, not their declared start values
             for _ in range(max(passes, len(order) + 1)):
                 before = self.vals.copy()
-                for p in order:
-                    mv = self._mv
-                    for d, s, sf in p.pairs:
-                        mv[d] = mv[s]
-                    p.slave.set_real(p.wr, t0)
-                    p.slave.get_real(p.rd_src, t0)
+                self._pass_at(order, t0, sources_only=True)
                 if np.array_equal(before, self.vals):
                     break
             for p in plans.values():
                 p.slave.exit_initialization()
             for _ in range(passes):
-                for p in order:
-                    mv = self._mv
-                    for d, s, sf in p.pairs:
-                        mv[d] = mv[s]
-                    p.slave.set_real(p.wr, t0)
-                    p.slave.get_real(p.rd, t0)
+                self._pass_at(order, t0)
             algo.setup(self)
             loop0 = _time.perf_counter()
             stats["setup_time"] = loop0 - wall0
