@@ -112,6 +112,16 @@ def _save(fig, path) -> None:
     atomic_write_bytes(path, buf.getvalue())
 
 
+def _finish_time_plot(fig, ax, path, ylabel: str, title: str) -> None:
+    """Labels, grid, legend and title of a one-axis plot against time; saved to path."""
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best")
+    ax.set_title(title)
+    _save(fig, path)
+
+
 def _channel(result: Result, names: Iterable[str]):
     for n in names:
         r = result.resolve(n)
@@ -146,12 +156,7 @@ def plot_position(result, path, title: str = "") -> bool:
     if x is not None and x != "LoadBench.x" and "LoadBench.x" in result.signals:
         v, u = _disp(result, "LoadBench.x")
         ax.plot(result.time, v, lw=0.8, alpha=0.7, label="piston LoadBench.x")
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("position [mm]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
-    ax.set_title(title or "position")
-    _save(fig, path)
+    _finish_time_plot(fig, ax, path, "position [mm]", title or "position")
     return True
 
 
@@ -198,12 +203,7 @@ def plot_pressures(result, path, title: str = "") -> bool:
     for n in names:
         vals, u = _disp(result, n)
         ax.plot(result.time, vals, lw=1.2, label=n)
-    ax.set_xlabel("time [s]")
-    ax.set_ylabel("pressure [bar]")
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best")
-    ax.set_title(title or "pressures")
-    _save(fig, path)
+    _finish_time_plot(fig, ax, path, "pressure [bar]", title or "pressures")
     return True
 
 
