@@ -535,14 +535,20 @@ fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nC
     const char* const fname = fn;          \
     (void)fname
 
+/* after CHECK_INST: the call is only allowed in mode md, else fmi2Error and a message */
+#define REQUIRE_MODE(md, what)                                                  \
+    do {                                                                        \
+        if (m->mode != (md)) {                                                  \
+            logmsg(m, fmi2Error, "%s: only allowed in " what, fname);           \
+            return fmi2Error;                                                   \
+        }                                                                       \
+    } while (0)
+
 fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance,
                                fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
 {
     CHECK_INST("fmi2SetupExperiment");
-    if (m->mode != MODE_INSTANTIATED) {
-        logmsg(m, fmi2Error, "%s: only allowed in instantiated mode", fname);
-        return fmi2Error;
-    }
+    REQUIRE_MODE(MODE_INSTANTIATED, "instantiated mode");
     if (!isfinite(startTime)) {
         logmsg(m, fmi2Error, "%s: start time %g is not finite", fname, startTime);
         return fmi2Error;
@@ -559,10 +565,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
 fmi2Status fmi2EnterInitializationMode(fmi2Component c)
 {
     CHECK_INST("fmi2EnterInitializationMode");
-    if (m->mode != MODE_INSTANTIATED) {
-        logmsg(m, fmi2Error, "%s: only allowed in instantiated mode", fname);
-        return fmi2Error;
-    }
+    REQUIRE_MODE(MODE_INSTANTIATED, "instantiated mode");
     m->mode = MODE_INIT;
     return fmi2OK;
 }
@@ -602,10 +605,7 @@ static fmi2Status apply_disc(inst_t* m)
 fmi2Status fmi2ExitInitializationMode(fmi2Component c)
 {
     CHECK_INST("fmi2ExitInitializationMode");
-    if (m->mode != MODE_INIT) {
-        logmsg(m, fmi2Error, "%s: only allowed in initialization mode", fname);
-        return fmi2Error;
-    }
+    REQUIRE_MODE(MODE_INIT, "initialization mode");
     m->init_valid = 0;
     if (compute_init(m)) {
         logmsg(m, fmi2Error, "%s: evaluation of the start values failed", fname);
