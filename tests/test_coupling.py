@@ -19,9 +19,12 @@ from eha_cosim.results.metrics import nrmse
 from eha_cosim.runner import DEFAULT_STEP
 
 FMUS = Path(__file__).resolve().parent.parent / "fmus"
-NEEDED = ("Controller", "Servomotor", "Hydraulics", "LoadBench", "ClosedLoop")
-pytestmark = pytest.mark.skipif(not all((FMUS / f"{n}.fmu").exists() for n in NEEDED),
-                                reason="fmus/ not built (eha-cosim build)")
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _built(fmu_dir):
+    """Every test here needs the FMUs: build them (or confirm they are up to date)."""
+    assert fmu_dir == FMUS
 
 STOP = 0.5
 REC = ["LoadBench.x", "Hydraulics.p_a", "Hydraulics.p_b"]

@@ -69,7 +69,6 @@ def test_cycles_states_nan_threads_native(name, driver, fmu_dir):
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
 @pytest.mark.parametrize("mode", ["cycles", "states", "nan"])
 @pytest.mark.parametrize("name", OUR_FMUS)
 def test_no_leak_no_memory_error_under_valgrind(name, mode, driver, fmu_dir):

@@ -48,15 +48,13 @@ metrics:
 
 
 @pytest.fixture(scope="module")
-def base(tmp_path_factory):
-    """A directory with copies of the component FMUs and a short step scenario."""
+def base(tmp_path_factory, fmu_dir):
+    """A directory with copies of the component FMUs (built by the fmu_dir fixture) and
+    a short step scenario."""
     d = tmp_path_factory.mktemp("sweep_base")
     (d / "fmus").mkdir()
     for n in FMUS:
-        src = ROOT / "fmus" / f"{n}.fmu"
-        if not src.exists():
-            pytest.skip("FMUs not built (eha-cosim build)")
-        shutil.copy(src, d / "fmus" / f"{n}.fmu")
+        shutil.copy(fmu_dir / f"{n}.fmu", d / "fmus" / f"{n}.fmu")
     (d / "base.yaml").write_text(BASE)
     return d
 
