@@ -244,35 +244,37 @@ def _primary_value(node):
     return None
 
 
+_CONST_OPS = {"+": lambda a, b=None: a if b is None else a + b,
+              "-": lambda a, b=None: -a if b is None else a - b,
+              "*": lambda a, b: a * b, "/": lambda a, b: a / b, "^": lambda a, b: a ** b,
+              "not": lambda a: not a, "and": lambda a, b: a and b, "or": lambda a, b: a or b,
+              "==": lambda a, b: a == b, "<": lambda a, b: a < b, ">": lambda a, b: a > b,
+              "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b, "<>": lambda a, b: a != b}
+
+
+def _binding(ref, symbols, what, kind):
+    """The bound value (AST) of the parameter a ComponentRef names."""
+    sym = symbols.get(ref.name)
+    if sym is None:
+        raise BuildError(f"{what}: unknown {kind} {ref.name}")
+    return sym.value
+
+
 def _const_eval(node, symbols, what):
     """Evaluate a constant/parameter expression of the flat AST to a Python number."""
     if isinstance(node, A.Primary):
         return node.value
     if isinstance(node, A.ComponentRef):
-        sym = symbols.get(node.name)
-        if sym is None:
-            raise BuildError(f"{what}: unknown name {node.name}")
-        return _const_eval(sym.value, symbols, what)
-    if isinstance(node, A.Expression):
-        vals = [_const_eval(o, symbols, what) for o in node.operands]
-        ops = {"+": lambda a, b=None: a if b is None else a + b,
-               "-": lambda a, b=None: -a if b is None else a - b,
-               "*": lambda a, b: a * b, "/": lambda a, b: a / b, "^": lambda a, b: a ** b,
-               "not": lambda a: not a, "and": lambda a, b: a and b, "or": lambda a, b: a or b,
-               "==": lambda a, b: a == b, "<": lambda a, b: a < b, ">": lambda a, b: a > b,
-               "<=": lambda a, b: a <= b, ">=": lambda a, b: a >= b, "<>": lambda a, b: a != b}
-        if node.operator in ops:
-            return ops[node.operator](*vals)
+        return _const_eval(_binding(node, symbols, what, "name"), symbols, what)
+    if isinstance(node, A.Expression) and node.operator in _CONST_OPS:
+        return _CONST_OPS[node.operator](*[_const_eval(o, symbols, what) for o in node.operands])
     raise BuildError(f"{what}: expected a constant or parameter expression")
 
 
 def _array_values(node, symbols, what):
     """Numeric values of an array parameter (nested lists)."""
     if isinstance(node, A.ComponentRef):
-        sym = symbols.get(node.name)
-        if sym is None:
-            raise BuildError(f"{what}: unknown array {node.name}")
-        return _array_values(sym.value, symbols, what)
+        return _array_values(_binding(node, symbols, what, "array"), symbols, what)
     if isinstance(node, A.Array):
         return [_array_values(v, symbols, what) if isinstance(v, A.Array) else
                 float(_const_eval(v, symbols, what)) for v in node.values]
