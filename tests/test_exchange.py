@@ -621,6 +621,165 @@ def test_container_fmu_in_fmpy_libcosim_and_master(tmp_path, scenario):
         assert _rel(m.data[k], c.data[k], k) < 2e-3, k
 
 
+#: a closed-loop scenario whose inputs are a table read from a CSV and a chirp
+TABLE_CHIRP = """name: table_chirp
+system: closed_loop
+parameters: {LoadBench.J_load: 0.32 kg.m2, LoadBench.x_start: -10 mm}
+inputs:
+  Controller.x_ref: {signal: table, file: ref.csv, column: x_ref}
+  LoadBench.T_ext: {signal: chirp, amplitude: 2 N.m, f0: 5 Hz, f1: 80 Hz, duration: 0.04 s,
+                    start: 0.00505 s, method: logarithmic}
+master: {algorithm: jacobi, step: 0.1 ms}
+stop_time: 0.06 s
+"""
+
+
+def test_container_fmu_carries_the_scenario_inputs(tmp_path, fmu_dir):
+    """fmpy.simulate_fmu on the exported FMU with no input and no settings reproduces the
+    scenario: our master (Jacobi at the container's step) on the component FMUs, driven
+    by the scenario's signals. The signals are bit-identical: the sources evaluate them on
+    the master's grid t0 + k*h, so the load's step at 8.2 ms switches where the master's
+    does although the container's t + h is 0.008199999999999999 there. What remains is
+    the step the components are given (the container's h, ours t_k+1 - t_k: an ulp
+    apart), measured <= 1.4e-13 of the swing, asserted 1e-11. The table's CSV is deleted
+    before the run: the FMU carries its points."""
+    import fmpy
+
+    from eha_cosim.cli import main
+    from eha_cosim.scenario import load_scenario
+
+    csv = "time[s],x_ref[mm]\n0,-10\n0.01,-10\n0.03,5\n0.045,-2\n"
+    (tmp_path / "tc.yaml").write_text(TABLE_CHIRP)
+    step = tmp_path / "step.yaml"
+    step.write_text(
+        _at_01ms(STEP_INERTIA.read_text())
+        .replace("stop_time: 0.5 s", "stop_time: 0.08 s")
+        .replace(
+            "LoadBench.T_ext: 0 N.m",
+            "LoadBench.T_ext: {signal: step, time: 0.0082 s, height: 5 N.m}",
+        )
+    )
+    rec = ["LoadBench.x", "Hydraulics.p_a"]
+    for yaml in (step, tmp_path / "tc.yaml"):
+        (tmp_path / "ref.csv").write_text(csv)
+        sc = load_scenario(yaml)
+        fmu = tmp_path / f"{yaml.stem}.fmu"
+        assert main(["export-fmu", str(yaml), str(fmu)]) == 0
+        (tmp_path / "ref.csv").unlink()
+        m = _jacobi_master(sc, record=rec, t=sc.stop_time)
+        assert m.ok
+        # no settings (the FMU's DefaultExperiment: 0.1 ms), and a 1 ms communication
+        # step (ten fixed steps of the container per call)
+        for every, got in (
+            (1, fmpy.simulate_fmu(str(fmu), output=rec)),
+            (10, fmpy.simulate_fmu(str(fmu), output=rec, output_interval=1e-3)),
+        ):
+            assert np.allclose(got["time"], m.time[::every], rtol=0, atol=1e-12)
+            for k in rec:
+                assert _rel(m.data[k][::every], got[k], k) < 1e-11, (yaml.stem, every, k)
+        # the inputs matter: held at their start values the piston would not move
+        assert np.ptp(got["LoadBench.x"]) > 2e-3
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_container_fmu_inputs_overridden(tmp_path, scenario, version):
+    """use_external_inputs = true: the inputs follow the values given to them, one fixed
+    step later (they pass through the sources component like any connection of the
+    Jacobi container); = false (default): values given are ignored."""
+    import fmpy
+
+    from eha_cosim.exchange.container import USE_EXTERNAL, export_container_fmu
+    from eha_cosim.master import CoSimulation, Jacobi
+    from eha_cosim.runner import build_system
+
+    h, stop = 1e-4, 0.05
+    sc = _short(scenario, stop)
+    fmu = export_container_fmu(sc, tmp_path / "C.fmu", fmi_version=version)
+    grid = np.arange(round(stop / h) + 1) * h
+    given = np.zeros(grid.size, dtype=[("time", float), ("Controller.x_ref", float)])
+    given["time"], given["Controller.x_ref"] = grid, np.where(grid >= 0.01, 2e-3, -10e-3)
+
+    def run(use_external):
+        r = fmpy.simulate_fmu(
+            str(fmu),
+            stop_time=stop,
+            output_interval=h,
+            input=given,
+            start_values={USE_EXTERNAL: use_external},
+            output=["LoadBench.x"],
+        )
+        return r["LoadBench.x"]
+
+    inputs = dict(sc.inputs)
+    # the value given at t_(k-1) drives the step [t_k, t_k+1]; at t0 the one given there
+    inputs["Controller.x_ref"] = lambda t: -10e-3 if round(t / h) - 1 < 100 else 2e-3
+    ref = CoSimulation(
+        build_system(sc),
+        Jacobi(),
+        step=h,
+        stop_time=stop,
+        parameters=sc.parameters,
+        inputs=inputs,
+        record=["LoadBench.x"],
+    ).run()
+    internal = _jacobi_master(sc, record=["LoadBench.x"], t=stop)
+    ext, ignored = run(True), run(False)
+    assert _rel(ref.data["LoadBench.x"], ext, "x") < 1e-11
+    assert _rel(internal.data["LoadBench.x"], ignored, "x") < 1e-11
+    # the two differ (the scenario's step comes at 50 ms, after the end of this run)
+    assert np.max(np.abs(ext - ignored)) > 1e-3
+
+
+def test_container_fmu_unsupported_signal_is_named(tmp_path, scenario):
+    from eha_cosim.exchange.container import export_container_fmu
+
+    sc = _short(scenario, 0.01)
+    sc = dataclasses.replace(sc, inputs={**sc.inputs, "LoadBench.T_ext": lambda t: 0.1 * t})
+    with pytest.raises(
+        InputError,
+        match=r"input 'LoadBench.T_ext': a function .*supported "
+        r"signals: constant, step, ramp, square, sine, chirp, table",
+    ):
+        export_container_fmu(sc, tmp_path / "C.fmu")
+    assert not (tmp_path / "C.fmu").exists()
+
+
+def test_sources_fmu_equals_the_signals(tmp_path):
+    """The sources FMU alone under fmpy: every signal type, bit-identical to
+    eha_cosim.scenario.signals on the grid (same formulas, operation for operation),
+    and it passes fmpy's validation."""
+    import fmpy
+    from fmpy.validation import validate_fmu
+
+    from eha_cosim.exchange.sources import SourceSpec, build_sources_fmu
+    from eha_cosim.scenario import signals as S
+
+    sigs = {
+        "constant": S.Constant(3.5),
+        "step": S.Step(0.02, 0.05, -0.01),
+        "ramp": S.Ramp(height=1.0, start=0.01, duration=0.02),
+        "ramp_slope": S.Ramp(slope=-2.0, start=0.01),
+        "square": S.Square(1.0, 30.0, 0.1, 0.01, 0.3, 0.08),
+        "sine": S.Sine(2.0, 17.0, 0.5, 0.003, 0.2, 0.09),
+        "chirp": S.Chirp(1.0, 1.0, 50.0, 0.08, 0.01),
+        "chirp_log": S.Chirp(1.0, 1.0, 50.0, 0.08, 0.01, method="logarithmic"),
+        "table": S.Table([0.0, 0.013, 0.05, 0.07], [1.0, 2.0, -1.0, 3.0]),
+        "table_1": S.Table([0.02], [4.0]),
+    }
+    fmu = build_sources_fmu(
+        [SourceSpec(k, s, "m") for k, s in sigs.items()],
+        tmp_path / "S.fmu",
+        step=1e-4,
+        stop_time=0.1,
+    )
+    assert validate_fmu(str(fmu)) == []
+    r = fmpy.simulate_fmu(str(fmu), stop_time=0.1, output_interval=1e-4)
+    grid = np.arange(1001) * 1e-4
+    assert np.array_equal(r["time"], grid)
+    for k, s in sigs.items():
+        assert np.array_equal(r[k], s(grid)), k
+
+
 def test_cli_errors_are_one_line(tmp_path, capsys):
     from eha_cosim.cli import main
 

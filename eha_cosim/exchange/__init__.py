@@ -6,6 +6,7 @@
 - :mod:`.me`         Model Exchange FMUs (e.g. CasADi's FMI 3.0 ME export) as CS FMUs
 - :mod:`.ssp`        ``export-ssp`` / SSP import (ours and other tools' SSD files)
 - :mod:`.container`  ``export-fmu``: the coupled system as one container FMU
+- :mod:`.sources`    the scenario's input signals as one small FMU (inside the container)
 - :mod:`.cli`        the ``export-ssp`` and ``export-fmu`` commands
 
 Submodules are imported on first use (libcosimpy, pythonfmu and lxml are optional).

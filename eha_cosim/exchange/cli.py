@@ -47,7 +47,9 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
         raise InputError("the written FMU does not validate: " + "; ".join(problems[:3]), str(out))
     print(
         f"{out}: container FMU (FMI 2.0 co-simulation, fmpy container_fmu), components coupled "
-        f"every fixed step (Jacobi); communication steps must be multiples of it"
+        f"every fixed step (Jacobi); communication steps must be multiples of it; the "
+        f"scenario's input signals are inside (parameter use_external_inputs = true: the "
+        f"values given to the inputs drive them instead)"
     )
     return 0
 

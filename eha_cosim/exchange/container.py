@@ -24,6 +24,16 @@ the scenario's driven inputs and every recorded output under their scenario name
 (``Controller.x_ref``, ``LoadBench.x``, ...), and the scenario's parameters as
 parameters whose start values are the scenario's values (so the container reproduces
 the scenario with no start values given, and an importer can still change them).
+
+The scenario's input signals are inside too: one more component, ``InputSources``
+(:mod:`.sources`, a small C FMU generated for the scenario), whose outputs are connected
+to the driven inputs like any other connection. The container's input ``Controller.x_ref``
+is mapped to that component's ``external.Controller.x_ref``, and the Boolean parameter
+``use_external_inputs`` (default false) selects what the component passes on: the
+scenario's signal, or the value given to the container's input. Given values therefore
+reach the FMU they drive one fixed step later (after the next exchange), like every
+coupled value in this Jacobi container; with ``use_external_inputs`` false they are
+ignored.
 """
 
 from __future__ import annotations
@@ -34,8 +44,29 @@ import uuid
 from pathlib import Path
 
 from ..errors import InputError
+from .sources import SourceSpec, build_sources_fmu
 
-__all__ = ["export_container_fmu", "container_system", "CONTAINER_DEFAULT_OUTPUTS"]
+__all__ = [
+    "export_container_fmu",
+    "container_system",
+    "CONTAINER_DEFAULT_OUTPUTS",
+    "SOURCES_COMPONENT",
+    "USE_EXTERNAL",
+]
+
+#: the container's component that carries the scenario's input signals
+SOURCES_COMPONENT = "InputSources"
+#: the container's Boolean parameter: true = the inputs follow the values given to them
+USE_EXTERNAL = "use_external_inputs"
+
+
+def _var_type(md, name: str) -> str:
+    """The type of variable ``name`` of a model description (fmpy's spelling)."""
+    for v in md.modelVariables:
+        if v.name == name:
+            return v.type
+    raise InputError(f"no variable {name!r} in {md.modelName}")
+
 
 #: outputs the container exposes besides the scenario's record list (when the system has them)
 CONTAINER_DEFAULT_OUTPUTS = (
@@ -108,10 +139,52 @@ def export_container_fmu(
             shutil.copyfile(path, dst)
             mds[f] = read_model_description(str(dst), validate=False)
             comps[f] = Component(name=f, filename=dst, modelDescription=mds[f])
+        src_comp = None
+        if sc.inputs:
+            # the scenario's signals as one more component, whose outputs drive the inputs
+            if SOURCES_COMPONENT in sysd.fmus:
+                raise InputError(
+                    f"export-fmu: the system has an FMU named {SOURCES_COMPONENT!r}, the name "
+                    "of the container's input sources",
+                    str(sc.path) if sc.path else None,
+                )
+            specs = []
+            for k, sig in sc.inputs.items():
+                f, v = sysd.resolve(k)
+                t = _var_type(mds[f], v)
+                if t not in ("Real", "Float64"):
+                    raise InputError(
+                        f"input '{k}': a {t} input cannot be driven by the container's "
+                        "sources (Real inputs only)",
+                        str(sc.path) if sc.path else None,
+                    )
+                specs.append(SourceSpec(k, sig, sysd.info(f).unit(v)))
+            dst = work / "src" / f"{SOURCES_COMPONENT}.fmu"
+            try:
+                build_sources_fmu(
+                    specs, dst, step=h, start_time=sc.start_time, stop_time=sc.stop_time
+                )
+            except InputError as e:
+                raise e.with_location(str(sc.path) if sc.path else None, None, None) from None
+            mds[SOURCES_COMPONENT] = read_model_description(str(dst), validate=False)
+            src_comp = Component(
+                name=SOURCES_COMPONENT, filename=dst, modelDescription=mds[SOURCES_COMPONENT]
+            )
+            comps[SOURCES_COMPONENT] = src_comp
         var = {f: {v.name: v for v in md.modelVariables} for f, md in mds.items()}
         # connections: reverse Gauss-Seidel order (sources read before the FMU they feed)
         order = list(reversed(sysd.gauss_seidel_order()))
         conns = []
+        for k in sc.inputs:
+            f, v = sysd.resolve(k)
+            conns.append(
+                Connection(
+                    startElement=src_comp,
+                    startConnectors=[attrs.evolve(var[SOURCES_COMPONENT][k], type="Float64")],
+                    endElement=comps[f],
+                    endConnectors=[attrs.evolve(var[f][v], type="Float64")],
+                )
+            )
         for f in order:
             for c in sysd.connections:
                 if c.src_fmu == f:
@@ -139,7 +212,7 @@ def export_container_fmu(
         ]
         mappings = {}
 
-        def add(ext, causality, start=None, variability=None):
+        def add(ext, causality, start=None, variability=None, description=None):
             f, v = sysd.resolve(ext)
             src = var[f][v]
             mv = ModelVariable(
@@ -147,7 +220,7 @@ def export_container_fmu(
                 type="Real" if src.type in ("Real", "Float64") else src.type,
                 causality=causality,
                 variability=variability or ("fixed" if causality == "parameter" else "continuous"),
-                description=src.description,
+                description=description or src.description,
             )
             mv.unit = sysd.info(f).unit(v)
             if causality == "parameter":
@@ -160,14 +233,39 @@ def export_container_fmu(
                 mv.start = str(src.start)
             mvs.append(mv)
             mappings[mv] = [(comps[f], src)]
+            return mv
 
         for k, sig in sc.inputs.items():
-            add(k, "input", start=float(sig(sc.start_time)))
+            f, v = sysd.resolve(k)
+            mv = add(
+                k,
+                "input",
+                start=float(sig(sc.start_time)),
+                description=f"{var[f][v].description or k}; the scenario's {sig!r} (SI) drives "
+                f"it unless {USE_EXTERNAL} is true, then the value given here does, one fixed "
+                "step later",
+            )
+            # a value set goes to the source only, which passes it on when
+            # use_external_inputs is true: through the connection, one fixed step later
+            mappings[mv] = [(src_comp, var[SOURCES_COMPONENT][f"external.{k}"])]
         for k, val in sc.parameters.items():
             f, v, mv = sysd.check_name(k, "parameter")
             if mv.causality == "input":
                 continue
             add(k, "parameter", start=val)
+        if src_comp is not None:
+            mv = ModelVariable(
+                name=USE_EXTERNAL,
+                type="Boolean",
+                causality="parameter",
+                variability="fixed",
+                description="false (default): the scenario's input signals, carried inside, drive "
+                "the inputs; true: the values given to the inputs do",
+            )
+            mv.initial = "exact"
+            mv.start = "false"
+            mvs.append(mv)
+            mappings[mv] = [(src_comp, var[SOURCES_COMPONENT][USE_EXTERNAL])]
         want = (
             list(outputs)
             if outputs is not None
@@ -219,9 +317,10 @@ def export_container_fmu(
             if m.causality != "output":
                 continue
             f, v = sysd.resolve(m.name)
+            # (none when the sources carry the inputs: they reach the FMUs a step later)
             ft[m.name] = [
                 k
-                for k in sc.inputs
+                for k in (sc.inputs if src_comp is None else ())
                 if sysd.resolve(k)[0] == f and sysd.info(f).feedthrough(v, [sysd.resolve(k)[1]])
             ]
         _write_md(tmp_fmu, md, mvs, ft, fmi_version)
@@ -351,7 +450,7 @@ def _write_fmi3_md(fmu, md, mvs, feedthrough, items):
     for i, m in enumerate(mvs):
         e = etree.SubElement(
             mvx,
-            "Float64",
+            "Boolean" if m.type == "Boolean" else "Float64",
             name=m.name,
             valueReference=str(i),
             causality=m.causality,

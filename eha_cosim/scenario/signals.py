@@ -297,6 +297,11 @@ class Table(Signal):
             "t1": float(self._t[-1]),
         }
 
+    @property
+    def points(self) -> tuple[np.ndarray, np.ndarray]:
+        """The table's points: (strictly increasing times [s], values)."""
+        return self._t, self._v
+
     def _eval(self, t):
         return np.interp(t, self._t, self._v)
 
