@@ -35,7 +35,7 @@ __all__ = ["SourceSpec", "build_sources_fmu", "SUPPORTED", "MODEL_IDENTIFIER"]
 
 MODEL_IDENTIFIER = "eha_sources"
 C_FILE = Path(__file__).parent / "c" / "sources_fmu.c"
-_KIND = {
+_KIND: dict[type[Signal], str] = {
     Constant: "SRC_CONSTANT",
     Step: "SRC_STEP",
     Ramp: "SRC_RAMP",
@@ -87,7 +87,7 @@ def _initializer(i: int, spec: SourceSpec) -> tuple[str, list[str]]:
         f.update(value=_hex(s.height), start=_hex(s.time), offset=_hex(s.offset))
     elif isinstance(s, Ramp):
         f.update(offset=_hex(s.offset), start=_hex(s.start), slope=_hex(s.slope))
-        if s.duration is not None:
+        if s.duration is not None and s.height is not None:
             f.update(value=_hex(s.height), duration=_hex(s.duration), has_duration="1")
     elif isinstance(s, (Square, Sine)):
         f.update(
