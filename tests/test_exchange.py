@@ -773,6 +773,30 @@ def test_sources_fmu_equals_the_signals(tmp_path):
         stop_time=0.1,
     )
     assert validate_fmu(str(fmu)) == []
+    # its sources/ compile warning-free, with -Wpedantic too (as the builder's wrapper)
+    import subprocess
+
+    from eha_cosim.fmubuild.fmu import CFLAGS, LDFLAGS, fmi_headers_dir
+
+    zipfile.ZipFile(fmu).extractall(tmp_path / "x")
+    src = tmp_path / "x" / "sources"
+    gcc = subprocess.run(
+        [
+            "gcc",
+            *CFLAGS,
+            "-Wpedantic",
+            *LDFLAGS,
+            f"-I{fmi_headers_dir()}",
+            f"-I{src}",
+            str(src / "sources_fmu.c"),
+            "-o",
+            str(tmp_path / "s.so"),
+            "-lm",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert gcc.returncode == 0 and gcc.stderr == "", gcc.stderr
     r = fmpy.simulate_fmu(str(fmu), stop_time=0.1, output_interval=1e-4)
     grid = np.arange(1001) * 1e-4
     assert np.array_equal(r["time"], grid)

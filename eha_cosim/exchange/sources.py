@@ -300,10 +300,13 @@ def build_sources_fmu(
         if proc.returncode != 0:
             raise BuildError("gcc failed compiling the input sources FMU:\n" + proc.stderr[-4000:])
         md = _model_description(specs, step, start_time, stop_time, guid, u_start)
-        out_path.parent.mkdir(parents=True, exist_ok=True)
-        with zipfile.ZipFile(out_path, "w", zipfile.ZIP_DEFLATED) as z:
+        # written complete next to the sources, then moved: no half-written FMU at out_path
+        tmp_fmu = Path(tmp) / "out.fmu"
+        with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", md)
             z.write(so, f"binaries/linux64/{MODEL_IDENTIFIER}.so")
             for f in sorted(src.iterdir()):
                 z.write(f, f"sources/{f.name}")
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        shutil.move(str(tmp_fmu), out_path)
     return out_path
