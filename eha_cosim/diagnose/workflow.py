@@ -34,6 +34,7 @@ from .gap import gap_report, regime_energy, regimes
 from .isolability import isolability
 from .noise import noise_floor
 from .sim import Simulator, load_measured
+from .subsystems import SUBSYSTEMS, SubsystemSimulator, subsystems_for
 
 __all__ = ["Settings", "diagnose"]
 
@@ -48,8 +49,19 @@ class Settings:
     effect_budget: int = 14  # simulations per candidate (calibration fixed)
     pair_budget: int = 16
     joint_rounds: int = 2  # Gauss-Newton rounds effect + calibration
-    joint_top: int = 4  # leading candidates refitted by a full LM
+    joint_top: int = 2  # leading candidates refitted by a full LM
     joint_iterations: int = 5  # ... of effect + the whole uncertain set
+    # the leading candidates refitted from many starts (a strong effect distorts the
+    # calibration it is first fitted on), and each joint point recalibrated without it
+    global_top: int = 2
+    global_starts: int = 48  # Latin hypercube over the effect's and the set's ranges
+    global_iterations: int = 5
+    recheck_iterations: int = 3
+    # each half of the system fitted alone, driven by the measured signals at its cut
+    # (subsystems.py): a start for the coupled calibration and the multi-start joint fits
+    decoupled: bool = True
+    decoupled_starts: int = 32
+    decoupled_iterations: int = 8
     jobs: int = 2
     try_pairs: bool = True
     # wall-time target of one diagnosis: the budgets above shrink to fit it, from the
@@ -81,10 +93,24 @@ def _worker_init(scenario, measured, floors, channels, base_fmus):
     sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
     sim = Simulator(sc, measured, base_fmus)
     _W.update(sim=sim, meas=sim.measured_channels(), floors=floors, channels=channels)
+    _W.update(scenario=sc, measured=measured, base_fmus=base_fmus, halves={})
+
+
+def _half(name):
+    """The worker's simulator of one decoupled half (made on first use)."""
+    if name not in _W["halves"]:
+        sub = next(s for (s,) in zip(SUBSYSTEMS[_W["scenario"].system]) if s.name == name)
+        _W["halves"][name] = SubsystemSimulator(
+            _W["scenario"], _W["measured"], sub, _W["base_fmus"]
+        )
+    return _W["halves"][name]
 
 
 def _job(job):
     sim, meas, floors, channels = _W["sim"], _W["meas"], _W["floors"], _W["channels"]
+    if job.get("half"):
+        sim = _half(job["half"])
+        channels = sim.channels
     prob = Problem(sim, meas, floors, channels, fixed=job.get("fixed"), fmus=job.get("fmus"))
     if job["kind"] == "run":
         out = prob.run(job["values"])
@@ -158,8 +184,9 @@ class _Pool:
             done(n, jobs[k])
         return results
 
-    def runner(self, cal_params, fixed=None, fmus=None, extra=()):
-        """run_many(list of u) for the LM fit: u covers ``extra`` + ``cal_params``."""
+    def runner(self, cal_params, fixed=None, fmus=None, extra=(), half=None):
+        """run_many(list of u) for the LM fit: u covers ``extra`` + ``cal_params``;
+        ``half``: run that decoupled half of the system instead of the whole."""
         allp = list(extra) + list(cal_params)
 
         def run_many(us):
@@ -170,6 +197,7 @@ class _Pool:
                     "fixed": dict(fixed or {}),
                     "fmus": dict(fmus or {}),
                     "values": {v: p.from_u(x) for (v, p), x in zip(allp, u)},
+                    "half": half,
                 }
                 for u in us
             ]
@@ -273,6 +301,7 @@ class _Data:
             self.nominal
         )
         self.n_eff_nom = effective_samples(_split(self.r_nom, self.sizes))
+        self.decoupled = None  # the decoupled halves' calibration (u), when fitted
         log(
             f"{self.path.name}: {len(self.t)} samples, channels {', '.join(self.channels)}; "
             "noise floor " + ", ".join(f"{c} {self.floors[c]:.3g}" for c in self.channels)
@@ -288,38 +317,27 @@ def _calibrate(
     pool = _Pool(max(1, min(st.jobs, os.cpu_count() or 1)), data.init_args(scenario, base_fmus))
     try:
         u0 = np.array([p.to_u(p.nominal) for _, p in cal_params]) if u_start is None else u_start
-        run_many = pool.runner(cal_params)
-        scan_runs = 0
-        start = None
-        scan = st.calib_scan and u_start is None
-        starts = []
-        if scan:
-            u0, start, scan_runs = coordinate_scan(run_many, u0, u_prior, w_prior)
-            scan_runs += 1
-            starts.append((u0, start))
-            if st.calib_starts:
-                for _, u, out in space_filling_starts(
-                    run_many, len(u0), st.calib_starts, u_prior, w_prior
-                ):
-                    starts.append((u, out))
-                scan_runs += st.calib_starts
-        else:
-            starts.append((u0, None))
-        # the LM fit from the two best starts, the better result kept
-        from .calibrate import penalised_cost as _cost
-
-        starts.sort(
-            key=lambda z: _cost(z[1][0], z[0], u_prior, w_prior) if z[1] is not None else 0.0
+        global_search = st.calib_scan and u_start is None
+        dec, runs_dec = [], 0
+        if global_search and st.decoupled:
+            u_dec, runs_dec = _decoupled_fit(
+                pool, data, scenario, cal_params, u0, u_prior, w_prior, st, log
+            )
+            if u_dec is not None:
+                dec.append(u_dec)
+                data.decoupled = u_dec  # the screening of the candidates starts there
+        res = _multistart_lm(
+            pool.runner(cal_params),
+            u0,
+            u_prior,
+            w_prior,
+            iterations,
+            scan=global_search,
+            n_starts=st.calib_starts if global_search else 0,
+            lm_starts=2,
+            extra_starts=dec,
         )
-        res = None
-        for u_s, out in starts[:2]:
-            r_ = lm_fit(run_many, u_s, u_prior, w_prior, iterations, start=out)
-            scan_runs += r_.runs
-            if res is None or (
-                _cost(r_.r, r_.u, u_prior, w_prior) < _cost(res.r, res.u, u_prior, w_prior)
-            ):
-                res = r_
-        res.runs = scan_runs
+        res.runs += runs_dec
         log(
             f"calibrated {len(cal_params)} uncertain parameters on {data.path.name}: rss/N "
             f"{float(data.r_nom @ data.r_nom) / data.N:.3g} -> {res.cost / data.N:.3g} "
@@ -330,6 +348,157 @@ def _calibrate(
     if res.sim is None:
         res.sim = data.nominal
     return res
+
+
+def _decoupled_fit(
+    pool, data, scenario, params, u0, u_prior, w_prior, st, log, fmus=None, only=None
+):
+    """Each half of the system (``subsystems``) fitted alone, driven by the measured
+    signals at its cut, on the parameters that act in it; returns the combined point
+    in u (a start for the coupled fit; None when no half can run) and the simulations.
+    ``only``: fit just the half that owns this parameter (an effect's)."""
+    subs, why = subsystems_for(scenario, list(data.measured.signals))
+    if why:
+        log(f"decoupled start: {why}")
+    u = np.asarray(u0, float).copy()
+    runs, fitted = 0, False
+    for sub in subs:
+        idx = [j for j, (v, _) in enumerate(params) if sub.owns(v)]
+        if not idx or (only is not None and not sub.owns(only)):
+            continue
+        mine = [params[j] for j in idx]
+        fixed = {v: p.from_u(x) for j, ((v, p), x) in enumerate(zip(params, u)) if j not in idx}
+        res = _multistart_lm(
+            pool.runner(mine, fixed=fixed, fmus=fmus, half=sub.name),
+            u[idx],
+            u_prior[idx],
+            w_prior[idx],
+            st.decoupled_iterations,
+            scan=True,
+            n_starts=st.decoupled_starts,
+            lm_starts=1,
+        )
+        runs += res.runs
+        u[idx] = res.u
+        fitted = True
+        log(
+            f"decoupled {sub.name} ({', '.join(sub.compared)} driven by the measured cut): "
+            f"{len(idx)} parameters, rss/N {res.cost / max(len(res.r), 1):.3g} "
+            f"({res.runs} simulations)"
+        )
+    return (u if fitted else None), runs
+
+
+def _multistart_lm(
+    run_many,
+    u0,
+    u_prior,
+    w_prior,
+    iterations,
+    scan,
+    n_starts,
+    lm_starts,
+    start=None,
+    extra_starts=(),
+):
+    """The best of a Levenberg-Marquardt fit from the ``lm_starts`` best of: ``u0``, a
+    coordinate scan around it (``scan``), ``n_starts`` points of a Latin hypercube over
+    the ranges (the uncertain set interacts: a current limit the nominal model never
+    reaches has no gradient there) and ``extra_starts`` (e.g. the decoupled halves' fit).
+    ``start``: the (r, sim) of ``u0`` if known."""
+    from .calibrate import penalised_cost as _cost
+
+    runs = 0
+    if start is None:
+        [start] = run_many([u0])
+        runs += 1
+    starts = [(u0, start)]
+    if scan:
+        # the scan's best is the best of u0, the single moves and their combination
+        u_s, out_s, n = coordinate_scan(run_many, u0, u_prior, w_prior, start=start)
+        runs += n
+        starts = [(u_s, out_s)]
+    if n_starts:
+        for _, u, out in space_filling_starts(run_many, len(u0), n_starts, u_prior, w_prior):
+            starts.append((u, out))
+        runs += n_starts
+    extra_starts = [np.asarray(u, float) for u in extra_starts]
+    if extra_starts:
+        starts += list(zip(extra_starts, run_many(extra_starts)))
+        runs += len(extra_starts)
+    starts.sort(key=lambda z: _cost(z[1][0], z[0], u_prior, w_prior))
+    res = None
+    seen = []
+    for u_s, out in starts:
+        if len(seen) == lm_starts:
+            break
+        if any(np.array_equal(u_s, v) for v in seen):
+            continue
+        seen.append(u_s)
+        r_ = lm_fit(run_many, u_s, u_prior, w_prior, iterations, start=out)
+        runs += r_.runs
+        if res is None or (
+            _cost(r_.r, r_.u, u_prior, w_prior) < _cost(res.r, res.u, u_prior, w_prior)
+        ):
+            res = r_
+    res.runs = runs
+    return res
+
+
+@dataclass
+class _CalState:
+    """A calibration of the uncertain set and what the verdict needs of it."""
+
+    u: np.ndarray  # the calibrated point in u
+    r: np.ndarray  # its normalised residual
+    sim: dict
+    rss: float
+    jac: np.ndarray  # d r / d u there (zeros when no LM iteration ran)
+    values: dict  # "FMU.var" -> calibrated value
+    free: np.ndarray  # not on a bound
+    k: int  # free parameters (BIC)
+    n_eff: float  # effective samples of the residual
+    bic: float
+    per: dict  # rss/N per channel
+    std: np.ndarray  # posterior 1σ in u
+    table: dict  # the report's calibration table
+    on_bound: dict
+    gap: dict  # gap report of the calibrated model
+    gap_channels: list  # channels with rss/N above the gap threshold
+    runs: int
+
+
+def _cal_state(cal, data, cal_params, w_prior, nominals, st) -> _CalState:
+    N, n_cal = data.N, len(cal_params)
+    free = _bound_flags(cal.u) == 0
+    k = int(free.sum())
+    n_eff = effective_samples(_split(cal.r, data.sizes))
+    per = _per_channel(cal.r, data.channels, data.sizes)
+    std = (
+        posterior_std(cal.jac, w_prior, max(cal.cost / N, 1.0), N / n_eff, free)
+        if cal.jac is not None
+        else np.full(n_cal, np.nan)
+    )
+    table = _cal_table(cal_params, cal.u, std, nominals)
+    return _CalState(
+        u=cal.u,
+        r=cal.r,
+        sim=cal.sim,
+        rss=cal.cost,
+        jac=cal.jac if cal.jac is not None else np.zeros((N, n_cal)),
+        values={v: p.from_u(x) for (v, p), x in zip(cal_params, cal.u)},
+        free=free,
+        k=k,
+        n_eff=n_eff,
+        bic=bic(cal.cost, N, n_eff, k),
+        per=per,
+        std=std,
+        table=table,
+        on_bound={v: c["on_bound"] for v, c in table.items() if c["on_bound"]},
+        gap=gap_report(data.t, data.meas, cal.sim, data.floors, data.channels, data.masks),
+        gap_channels=[c for c in data.channels if per[c] > st.gap_ratio],
+        runs=cal.runs,
+    )
 
 
 def _bound_flags(u):
@@ -459,35 +628,18 @@ def diagnose(
         cal = _calibrate(
             data, scenario, base_fmus, cal_params, u_prior, w_prior, st.calib_iterations, st, log
         )
-    u_cal, r_cal, cal_sim, rss_cal = cal.u, cal.r, cal.sim, cal.cost
-    calibrated = {v: p.from_u(x) for (v, p), x in zip(cal_params, u_cal)}
-    bounds = _bound_flags(u_cal)
-    free = bounds == 0
-    k_cal = int(free.sum())
-    n_eff = effective_samples(_split(r_cal, sizes))
-    infl = N / n_eff
-    bic_cal = bic(rss_cal, N, n_eff, k_cal)
-    per_cal = _per_channel(r_cal, channels, sizes)
-    std_cal = (
-        posterior_std(cal.jac, w_prior, max(rss_cal / N, 1.0), infl, free)
-        if cal.jac is not None
-        else np.full(n_cal, np.nan)
-    )
-    cal_table = _cal_table(cal_params, u_cal, std_cal, nominals)
-    on_bound = {v: c["on_bound"] for v, c in cal_table.items() if c["on_bound"]}
-    gap_calibrated = gap_report(data.t, data.meas, cal_sim, data.floors, channels, data.masks)
-    gap_channels = [c for c in channels if per_cal[c] > st.gap_ratio]
+    cs = _cal_state(cal, data, cal_params, w_prior, nominals, st)
     floor_energy = {c: n * model_floor[c] for c, n in zip(channels, sizes)}
     log(
         "calibrated: rss/N per channel "
-        + ", ".join(f"{c} {per_cal[c]:.3g}" for c in channels)
-        + (f"; on a bound: {', '.join(on_bound)}" if on_bound else "")
+        + ", ".join(f"{c} {cs.per[c]:.3g}" for c in channels)
+        + (f"; on a bound: {', '.join(cs.on_bound)}" if cs.on_bound else "")
     )
-    J_c = cal.jac if cal.jac is not None else np.zeros((N, n_cal))
 
     # ---- 2. candidates: each effect fitted with the calibration fixed, then jointly
     # recalibrated (linearised in the calibration, verified by simulation)
     skipped, ranked, pairs, signatures = {}, [], [], {}
+    refined_by = None  # the candidate whose recalibration without it improved the calibration
     pool = _Pool(max(1, min(st.jobs, os.cpu_count() or 1)), data.init_args(scenario, base_fmus))
     try:
         applicable = []
@@ -499,50 +651,15 @@ def diagnose(
                 skipped[eid] = why
         # each effect at its default magnitude on the calibrated model: its signature on
         # this experiment (isolability, detectability)
-        sig_jobs = [
-            {
-                "kind": "run",
-                "fixed": dict(calibrated),
-                "fmus": _fmus_of([e], cat),
-                "values": {
-                    f"{EFFECTS[e].host}.{k}": v for k, v in EFFECTS[e].synth_default.items()
-                },
-            }
-            for e in applicable
-        ]
-        for e, (r_e, _) in zip(applicable, pool.map(sig_jobs)):
-            signatures[e] = r_cal - r_e
-        pool.runs += len(sig_jobs)
-        if gap_channels:
+        signatures = _default_signatures(pool, cs, applicable, cat)
+        if cs.gap_channels:
             jobs = [
-                _candidate_job([e], calibrated, cat, st.effect_budget, n_eff) for e in applicable
+                _candidate_job([e], cs.values, cat, st.effect_budget, cs.n_eff) for e in applicable
             ]
             log(f"fitting {len(jobs)} candidates with the calibration fixed ...")
             fits = pool.map(jobs)
             pool.runs += sum(f["evals"] for f in fits)
-            ctx = _Ctx(
-                pool,
-                cal_params,
-                u_cal,
-                u_prior,
-                w_prior,
-                free,
-                J_c,
-                r_cal,
-                rss_cal,
-                N,
-                n_eff,
-                k_cal,
-                bic_cal,
-                channels,
-                sizes,
-                data.masks,
-                floor_energy,
-                gap_channels,
-                calibrated,
-                cat,
-                st,
-            )
+            ctx = _ctx_of(pool, cs, cal_params, u_prior, w_prior, data, floor_energy, cat, st)
             log("recalibrating jointly with each candidate ...")
             ranked = _joint_all(ctx, fits, st.joint_rounds)
             if st.joint_top and st.joint_iterations:
@@ -557,9 +674,67 @@ def diagnose(
                     if new["rss"] < c["rss"]:
                         ranked[i] = new
                 ranked.sort(key=lambda c: c["bic"])
+            if st.global_top:
+                byk = {f["key"]: f for f in fits}
+                lead, warm = ranked[: st.global_top], {}
+                if data.decoupled is not None:
+                    # the effects that close most of their own half's residual, with the
+                    # coupled fits' best: the coupled ranking alone is blind where the
+                    # calibration the effects were fitted on is distorted
+                    screen, warm = _decoupled_screen(
+                        pool, data, scenario, cal_params, applicable, cat, st, cs.n_eff
+                    )
+                    log(
+                        "decoupled screening (share of its half's residual each closes): "
+                        + ", ".join(
+                            f"{e} {x:.0%}" for e, x in sorted(screen.items(), key=lambda kv: -kv[1])
+                        )
+                    )
+                    byk_r = {c["key"]: c for c in ranked}
+                    keys = [e for e in sorted(screen, key=lambda e: -screen[e]) if screen[e] > 0.1]
+                    keys = keys[: st.global_top]
+                    if ranked and ranked[0]["key"] not in keys and ranked[0]["significant"]:
+                        keys = keys[: max(st.global_top - 1, 0)] + [ranked[0]["key"]]
+                    lead = [byk_r[k] for k in keys if k in byk_r]
+                log(
+                    f"multi-start joint fit of {', '.join(c['key'] for c in lead)} with the "
+                    "uncertain set, and each recalibrated without the effect ..."
+                )
+                better = None  # a calibration-only explanation better than the calibration
+                for c in lead:
+                    new, off = _global_joint(
+                        ctx, byk[c["key"]], c, st, data, scenario, log, warm.get(c["key"])
+                    )
+                    if new["rss"] < c["rss"]:
+                        ranked[ranked.index(c)] = new
+                    if _penalised(off, u_prior, w_prior) < _penalised(cal, u_prior, w_prior) and (
+                        better is None
+                        or _penalised(off, u_prior, w_prior)
+                        < _penalised(better[1], u_prior, w_prior)
+                    ):
+                        better = (c["key"], off)
+                if better is not None:
+                    # every candidate is judged against the best calibration found
+                    key, off = better
+                    off.runs = cal.runs
+                    if off.sim is None:
+                        off.sim = data.nominal
+                    cal = off
+                    cs = _cal_state(cal, data, cal_params, w_prior, nominals, st)
+                    refined_by = key
+                    log(
+                        f"recalibrated without {key} from its joint point: a better "
+                        f"calibration, rss/N {cs.rss / N:.3g}; candidates judged against it"
+                    )
+                    ctx = _ctx_of(
+                        pool, cs, cal_params, u_prior, w_prior, data, floor_energy, cat, st
+                    )
+                    ranked = [_score(ctx, *c["state"]) | _recheck(c) for c in ranked]
+                    signatures = _default_signatures(pool, cs, applicable, cat)
+                ranked.sort(key=lambda c: c["bic"])
             for c in ranked:
-                if c["rss"] < rss_cal and np.any(c["r"] != r_cal):
-                    signatures[c["key"]] = r_cal - c["r_fixed"]
+                if c["rss"] < cs.rss and np.any(c["r"] != cs.r):
+                    signatures[c["key"]] = cs.r - c["r_fixed"]
             named = [c for c in ranked if c["named"]]
             if not named and st.try_pairs:
                 top = [c for c in ranked if c["closed"] > 0.1][:3]
@@ -575,7 +750,7 @@ def diagnose(
                     warm = {**_effect_values(byk[a]), **_effect_values(byk[b])}
                     pjobs.append(
                         _candidate_job(
-                            sorted([a, b]), calibrated, cat, st.pair_budget, n_eff, warm=warm
+                            sorted([a, b]), cs.values, cat, st.pair_budget, cs.n_eff, warm=warm
                         )
                     )
                 if pjobs:
@@ -583,14 +758,14 @@ def diagnose(
                     pfits = pool.map(pjobs)
                     pool.runs += sum(f["evals"] for f in pfits)
                     pairs = _joint_all(ctx, pfits, st.joint_rounds)
-                    best_single = min((c["bic"] for c in ranked), default=bic_cal)
+                    best_single = min((c["bic"] for c in ranked), default=cs.bic)
                     for p in pairs:
                         p["named"] = bool(p["named"] and p["bic"] < best_single + st.delta_bic)
     finally:
         pool.close()
 
     # ---- 3. isolability on this experiment (data-based, after recalibration)
-    iso = isolability(signatures, J_c, cal_params, free, w_prior, st.collinear, u_cal)
+    iso = isolability(signatures, cs.jac, cal_params, cs.free, w_prior, st.collinear, cs.u)
     from .structural import structural_isolability
 
     iso_struct = structural_isolability(channels, [v for v, _ in cal_params] + applicable)
@@ -598,13 +773,15 @@ def diagnose(
     # ---- 4. the verdict
     chosen, alternatives = None, []
     named = [c for c in ranked if c["named"]] or [p for p in pairs if p["named"]]
-    if gap_channels and named:
+    if cs.gap_channels and named:
         named.sort(key=lambda c: c["bic"])
         chosen = named[0]
         alternatives = [c for c in named[1:] if not iso["pair_isolable"](chosen["key"], c["key"])]
-    kind = "effect" if chosen else "nothing_missing" if not gap_channels else "unexplained"
+    kind = "effect" if chosen else "nothing_missing" if not cs.gap_channels else "unexplained"
     bound_text = (
-        "; on a bound: " + ", ".join(f"{v} ({b})" for v, b in on_bound.items()) if on_bound else ""
+        "; on a bound: " + ", ".join(f"{v} ({b})" for v, b in cs.on_bound.items())
+        if cs.on_bound
+        else ""
     )
     if kind == "effect":
         keys = sorted([chosen["key"]] + [a["key"] for a in alternatives])
@@ -626,11 +803,11 @@ def diagnose(
         )
     else:
         missing = None
-        sigt = _signature(gap_calibrated, gap_channels, per_cal)
+        sigt = _signature(cs.gap, cs.gap_channels, cs.per)
         verdict = "a gap remains that no catalogue effect explains: " + sigt + bound_text
         if baseline_info and any(
             baseline_info["rss_per_sample_by_channel"].get(c, 1) > st.gap_ratio
-            for c in gap_channels
+            for c in cs.gap_channels
         ):
             verdict += (
                 "; the healthy baseline shows a gap there too (the model, not a change of the rig)"
@@ -668,11 +845,11 @@ def diagnose(
     gap_after = (
         gap_report(data.t, data.meas, after_sim, data.floors, channels, data.masks)
         if after_sim is not None
-        else gap_calibrated
+        else cs.gap
     )
     for hd in held_data:
         hb = hd.nominal
-        hc = hd.sim.run(calibrated)
+        hc = hd.sim.run(cs.values)
         ha = None
         if model_info and st.build:
             ha = hd.sim.run({}, model_info["fmus"])
@@ -697,26 +874,29 @@ def diagnose(
         "verdict": verdict,
         "alternatives": [a["key"] for a in alternatives],
         "missing_effects": chosen["effects"] if chosen else [],
-        "gap_channels": gap_channels,
+        "gap_channels": cs.gap_channels,
         "noise_floor": data.floors,
         "model_floor": model_floor,
         "samples": N,
-        "effective_samples": n_eff,
+        "effective_samples": cs.n_eff,
         "rss_per_sample": {
             "nominal": rss_nom / N,
-            "calibrated": rss_cal / N,
+            "calibrated": cs.rss / N,
             "chosen": (chosen["rss"] / N) if chosen else None,
         },
         "rss_per_sample_by_channel": {
             "nominal": _per_channel(data.r_nom, channels, sizes),
-            "calibrated": per_cal,
+            "calibrated": cs.per,
             "chosen": (_per_channel(chosen["r"], channels, sizes) if chosen else None),
         },
         "calibration": {
-            "parameters": cal_table,
-            "on_bound": on_bound,
-            "bic": bic_cal,
+            "parameters": cs.table,
+            "on_bound": cs.on_bound,
+            "bic": cs.bic,
             "mode": "baseline" if baseline else "on the data, regularised",
+            # the calibration was replaced by the recalibration without this candidate
+            # from its multi-start joint point (a better calibration-only explanation)
+            "refined_by": refined_by,
             "simulations": cal.runs,
         },
         "isolability": iso["public"],
@@ -725,7 +905,7 @@ def diagnose(
         "pairs": [_public(c) for c in pairs],
         "skipped": skipped,
         "gap_before": gap_nominal,
-        "gap_calibrated": gap_calibrated,
+        "gap_calibrated": cs.gap,
         "gap_after": gap_after,
         "held_out": held_out,
         "model": model_info["path"] if model_info else None,
@@ -744,7 +924,7 @@ def diagnose(
         data.t,
         data.meas,
         data.nominal,
-        cal_sim,
+        cs.sim,
         after_sim,
         data.masks,
         data.floors,
@@ -771,6 +951,12 @@ def _fit_budget(st, t_sim, n_cal, n_cand, with_baseline, log):
         return st
     sims = st.time_budget_s * max(st.jobs, 1) / max(t_sim, 1e-3)
     per_iter = n_cal + 2
+    per_global = (
+        3 * (n_cal + 1)
+        + st.global_starts
+        + st.global_iterations * (n_cal + 3)
+        + st.recheck_iterations * (n_cal + 2)
+    )
     cal_share = 0.5 * sims / (2 if with_baseline else 1)
     scan = st.calib_scan and cal_share > (3 * n_cal + 2 + st.calib_starts) + 4 * per_iter
     if scan:
@@ -787,12 +973,19 @@ def _fit_budget(st, t_sim, n_cal, n_cand, with_baseline, log):
             0, min(st.joint_top, int(0.5 * sims / (max(st.joint_iterations, 1) * (n_cal + 3))))
         ),
         try_pairs=st.try_pairs and sims > 400,
+        global_top=max(0, min(st.global_top, int(0.4 * sims / per_global))),
+        # the two halves' fits: a scan, a hypercube and LM each, on their share of the set
+        decoupled=st.decoupled
+        and scan
+        and 0.5 * sims
+        > 3 * n_cal + 2 * st.decoupled_starts + st.decoupled_iterations * (n_cal + 4),
     )
     if new != st:
         log(
             f"time budget {st.time_budget_s:g} s at {t_sim:.2f} s per simulation: "
             f"{new.calib_iterations} calibration iterations, {new.effect_budget} simulations "
-            f"per candidate, {new.joint_top} full joint fits, pairs "
+            f"per candidate, {new.joint_top} full joint fits, {new.global_top} multi-start "
+            f"joint fits, decoupled start {'on' if new.decoupled else 'off'}, pairs "
             f"{'on' if new.try_pairs else 'off'}"
         )
     return new
@@ -813,6 +1006,63 @@ def _signature(gap, gap_channels, per_cal):
             + f", lag {g.get('lag_s', 0.0) * 1e3:.1f} ms)"
         )
     return "; ".join(parts)
+
+
+def _default_signatures(pool, cs, effects, cat) -> dict:
+    """Each effect at its default magnitude on the calibrated model: what it changes in
+    the normalised residual on this experiment (isolability, detectability)."""
+    jobs = [
+        {
+            "kind": "run",
+            "fixed": dict(cs.values),
+            "fmus": _fmus_of([e], cat),
+            "values": {f"{EFFECTS[e].host}.{k}": v for k, v in EFFECTS[e].synth_default.items()},
+        }
+        for e in effects
+    ]
+    out = {e: cs.r - r_e for e, (r_e, _) in zip(effects, pool.map(jobs))}
+    pool.runs += len(jobs)
+    return out
+
+
+def _penalised(res, u_prior, w_prior) -> float:
+    from .calibrate import penalised_cost
+
+    return penalised_cost(res.r, res.u, u_prior, w_prior)
+
+
+def _recheck(c) -> dict:
+    return {"recheck_rss": c["recheck_rss"]} if "recheck_rss" in c else {}
+
+
+def _decoupled_screen(pool, data, scenario, cal_params, effects, cat, st, n_eff):
+    """Each effect fitted on the half of the system that hosts it, driven by the
+    measured cut, with the decoupled calibration fixed: the share of that half's
+    residual it closes, and the fitted magnitudes ({effect: {var: value}})."""
+    subs, _ = subsystems_for(scenario, list(data.measured.signals))
+    values = {v: p.from_u(x) for (v, p), x in zip(cal_params, data.decoupled)}
+    half_of = {}
+    for e in effects:
+        for sub in subs:
+            if EFFECTS[e].host in sub.hosts:
+                half_of[e] = sub.name
+    halves = sorted(set(half_of.values()))
+    base = pool.map(
+        [{"kind": "run", "fixed": values, "fmus": {}, "values": {}, "half": h} for h in halves]
+    )
+    rss0 = {h: float(r @ r) for h, (r, _) in zip(halves, base)}
+    jobs = []
+    for e, h in half_of.items():
+        job = _candidate_job([e], values, cat, st.effect_budget, n_eff)
+        job["half"] = h
+        jobs.append(job)
+    fits = pool.map(jobs)
+    pool.runs += len(halves) + sum(f["evals"] for f in fits)
+    share = {
+        f["key"]: max(0.0, 1.0 - f["rss"] / max(rss0[half_of[f["key"]]], 1e-300)) for f in fits
+    }
+    warm = {f["key"]: {v: f["values"][v] for v in f["values"] if v not in values} for f in fits}
+    return share, warm
 
 
 def _fmus_of(effects, cat):
@@ -874,6 +1124,33 @@ class _Ctx:
     calibrated: dict
     cat: dict
     st: Settings
+
+
+def _ctx_of(pool, cs, cal_params, u_prior, w_prior, data, floor_energy, cat, st) -> _Ctx:
+    """The candidates' context: the calibration ``cs`` they are judged against."""
+    return _Ctx(
+        pool,
+        cal_params,
+        cs.u,
+        u_prior,
+        w_prior,
+        cs.free,
+        cs.jac,
+        cs.r,
+        cs.rss,
+        data.N,
+        cs.n_eff,
+        cs.k,
+        cs.bic,
+        data.channels,
+        data.sizes,
+        data.masks,
+        floor_energy,
+        cs.gap_channels,
+        cs.values,
+        cat,
+        st,
+    )
 
 
 def _joint_all(ctx, fits, rounds: int = 2):
@@ -995,6 +1272,78 @@ def _joint_lm(ctx, f, cand, iterations):
     )
 
 
+def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
+    """The effect and the whole uncertain set fitted from many starts: a coordinate scan
+    around the candidate's joint point, a Latin hypercube over the effect's and the set's
+    ranges, LM from the best.  Then the calibration-only explanation nearest to that
+    point: the effect switched off and the uncertain set recalibrated from the joint
+    point's values (the effect's evidence must survive this).  Returns (candidate,
+    LMResult of the recalibration without the effect)."""
+    from .calibrate import lm_fit as _lm
+
+    ps = []
+    for eid in f["effects"]:
+        e = EFFECTS[eid]
+        ps += [(f"{e.host}.{p.name}", p) for p in e.params]
+    k = len(ps)
+    ue = np.array([p.to_u(cand["effect_values"][v]) for v, p in ps])
+    uc = np.array([p.to_u(cand["values"][v]) for v, p in ctx.cal_params])
+    u0 = np.concatenate([ue, uc])
+    u_prior = np.concatenate([ue, ctx.u_prior])
+    w = np.concatenate([np.zeros(k), ctx.w_prior])  # no prior on the effect
+    dec, runs_dec = [], 0
+    if st.decoupled and data.decoupled is not None:
+        # the half that hosts the effect, fitted alone with it from the decoupled
+        # calibration and the screening's magnitude (the other half as calibrated there)
+        ud = np.concatenate([ue, data.decoupled])
+        if effect_start:
+            ud[:k] = [p.to_u(effect_start[v]) for v, p in ps]
+        u_dec, runs_dec = _decoupled_fit(
+            ctx.pool,
+            data,
+            scenario,
+            ps + list(ctx.cal_params),
+            ud,
+            u_prior,
+            w,
+            st,
+            log,
+            fmus=f["fmus"],
+            only=ps[0][0],
+        )
+        if u_dec is not None:
+            dec.append(u_dec)
+    res = _multistart_lm(
+        ctx.pool.runner(ctx.cal_params, fmus=f["fmus"], extra=ps),
+        u0,
+        u_prior,
+        w,
+        st.global_iterations,
+        scan=not dec,  # the decoupled start replaces the blind search
+        n_starts=0 if dec else st.global_starts,
+        lm_starts=1,
+        start=(cand["r"], cand["sim"]),
+        extra_starts=dec,
+    )
+    J = res.jac if res.jac is not None else np.zeros((ctx.N, len(u0)))
+    f2 = dict(f)
+    f2["evals"] = cand["evals"] + res.runs + runs_dec
+    best = {
+        "ue": res.u[:k],
+        "uc": res.u[k:],
+        "r": res.r,
+        "sim": res.sim,
+        "rss": res.cost,
+        "H": J.T @ J + np.diag(w**2),
+    }
+    new = _score(ctx, f2, ps, best)
+    off = _lm(
+        ctx.pool.runner(ctx.cal_params), res.u[k:], ctx.u_prior, ctx.w_prior, st.recheck_iterations
+    )
+    new["recheck_rss"] = off.cost
+    return new, off
+
+
 def _bounded_step(A, r, w, prior_offset, ue, uc):
     """Gauss-Newton step d of [effect u; free calibration u] inside [0, 1], with the
     calibration's prior rows: min |A d + r|² + |w (d - prior_offset)|²."""
@@ -1105,6 +1454,7 @@ def _score(ctx, f, ps, best):
         },
         "evals": f["evals"],
         "seconds": f["seconds"],
+        "state": (f, ps, best),  # to judge it again against a better calibration
     }
 
 
@@ -1136,6 +1486,10 @@ def _public(c):
         "named": c["named"],
         "rss_per_sample": c["rss"] / max(c["n"], 1),
         "rss_per_sample_calibration_fixed": c["rss_fixed"] / max(c["n"], 1),
+        # the same point with the effect off and the uncertain set recalibrated
+        "rss_per_sample_without_effect": (
+            c["recheck_rss"] / max(c["n"], 1) if "recheck_rss" in c else None
+        ),
         "fitted": fitted,
         "recalibrated": c["recalibrated"],
         "evidence": c["evidence"],
