@@ -24,6 +24,7 @@ sys.path.insert(0, str(ROOT))
 
 from eha_cosim.diagnose import Settings, diagnose  # noqa: E402  (after the sys.path entry)
 from eha_cosim.diagnose.blind import CELLS, SEEDS, make_case, rates, score  # noqa: E402
+from eha_cosim.errors import InputError  # noqa: E402
 
 
 def main():
@@ -111,4 +112,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except InputError as e:  # e.g. the FMUs not built: say so, no traceback
+        sys.exit(f"diagnose_blind: {e}")

@@ -42,7 +42,7 @@ __all__ = ["Settings", "diagnose"]
 @dataclass
 class Settings:
     candidates: tuple[str, ...] | None = None  # None: the whole catalogue
-    calib_iterations: int = 12  # Levenberg-Marquardt iterations (calibration)
+    calib_iterations: int = 8  # Levenberg-Marquardt iterations (calibration)
     calib_scan: bool = True  # coordinate scan before the LM fit
     calib_starts: int = 64  # ... and a Latin hypercube of the ranges
     recal_iterations: int = 3  # ... on the later file after a baseline
@@ -61,7 +61,7 @@ class Settings:
     # (subsystems.py): a start for the coupled calibration and the multi-start joint fits
     decoupled: bool = True
     decoupled_starts: int = 32
-    decoupled_iterations: int = 8
+    decoupled_iterations: int = 6
     jobs: int = 2
     try_pairs: bool = True
     # wall-time target of one diagnosis: the budgets above shrink to fit it, from the
@@ -333,7 +333,8 @@ def _calibrate(
             w_prior,
             iterations,
             scan=global_search,
-            n_starts=st.calib_starts if global_search else 0,
+            # with the decoupled start the blind hypercube matters less: half of it
+            n_starts=(st.calib_starts // (2 if dec else 1)) if global_search else 0,
             lm_starts=2,
             extra_starts=dec,
         )
