@@ -60,8 +60,9 @@ class Settings:
     # each half of the system fitted alone, driven by the measured signals at its cut
     # (subsystems.py): a start for the coupled calibration and the multi-start joint fits
     decoupled: bool = True
-    decoupled_starts: int = 32
-    decoupled_iterations: int = 6
+    decoupled_starts: int = 64
+    decoupled_iterations: int = 8
+    decoupled_lm_starts: int = 3  # the halves' cost is rugged too (the loops' gains)
     jobs: int = 2
     try_pairs: bool = True
     # wall-time target of one diagnosis: the budgets above shrink to fit it, from the
@@ -377,7 +378,7 @@ def _decoupled_fit(
             st.decoupled_iterations,
             scan=True,
             n_starts=st.decoupled_starts,
-            lm_starts=1,
+            lm_starts=st.decoupled_lm_starts,
         )
         runs += res.runs
         u[idx] = res.u
@@ -428,6 +429,11 @@ def _multistart_lm(
         starts += list(zip(extra_starts, run_many(extra_starts)))
         runs += len(extra_starts)
     starts.sort(key=lambda z: _cost(z[1][0], z[0], u_prior, w_prior))
+    if extra_starts:
+        # the extra starts always get their LM: their coupled cost may be higher at
+        # first, yet they lie in the basin a blind start misses
+        first = [z for z in starts if any(z[0] is e for e in extra_starts)]
+        starts = first + [z for z in starts if not any(z[0] is e for e in extra_starts)]
     res = None
     seen = []
     for u_s, out in starts:
@@ -694,8 +700,11 @@ def diagnose(
                     byk_r = {c["key"]: c for c in ranked}
                     keys = [e for e in sorted(screen, key=lambda e: -screen[e]) if screen[e] > 0.1]
                     keys = keys[: st.global_top]
-                    if ranked and ranked[0]["key"] not in keys and ranked[0]["significant"]:
-                        keys = keys[: max(st.global_top - 1, 0)] + [ranked[0]["key"]]
+                    best = ranked[0]["key"] if ranked and ranked[0]["significant"] else None
+                    if st.global_top > 1 and best and best not in keys:
+                        keys = keys[: st.global_top - 1] + [best]
+                    elif not keys and best:
+                        keys = [best]
                     lead = [byk_r[k] for k in keys if k in byk_r]
                 log(
                     f"multi-start joint fit of {', '.join(c['key'] for c in lead)} with the "
@@ -979,7 +988,9 @@ def _fit_budget(st, t_sim, n_cal, n_cand, with_baseline, log):
         decoupled=st.decoupled
         and scan
         and 0.5 * sims
-        > 3 * n_cal + 2 * st.decoupled_starts + st.decoupled_iterations * (n_cal + 4),
+        > 3 * n_cal
+        + 2 * st.decoupled_starts
+        + st.decoupled_lm_starts * st.decoupled_iterations * (n_cal + 4),
     )
     if new != st:
         log(
