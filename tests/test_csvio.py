@@ -224,6 +224,66 @@ def test_result_files(tmp_path):
     assert np.allclose(m["LoadBench_x"].ravel(), 0.9 * xr)
 
 
+def _loaded(path):
+    from scipy.io import loadmat
+
+    return {k: v for k, v in loadmat(path).items() if not k.startswith("__")}
+
+
+def _same_mat_content(a, b):
+    assert a.keys() == b.keys()
+    for k in a:
+        x, y = a[k], b[k]
+        assert x.shape == y.shape and x.dtype == y.dtype, k
+        if x.dtype == object:  # cell arrays of text
+            for u, v in zip(x.ravel(), y.ravel()):
+                assert u.shape == v.shape and u.dtype == v.dtype and np.array_equal(u, v), k
+        else:  # the doubles bit for bit
+            assert np.array_equal(x.view(np.int64), y.view(np.int64)), k
+
+
+def test_mat_writer_reads_back_as_scipys(tmp_path):
+    """result.mat's own MATLAB 5 writer (no scipy import) gives what scipy.io.savemat
+    gives: the same variables, shapes, classes, texts (an empty unit too) and doubles."""
+    from eha_cosim.results.files import _mat5_bytes, write_mat
+
+    t = np.linspace(0.0, 1.0, 7)
+    res = Result(
+        t,
+        {
+            "LoadBench.x": np.array([0.1 + 0.2, -0.0, 5e-324, 1e300, -1.5, 2.0, 3.0]),
+            "Hydraulics.p_a": 3.5e5 + t,
+            "Controller.mode x": t * 2,  # a name that is not MATLAB-valid
+            "time": t + 1,  # clashes with the time vector: renamed
+        },
+        {"LoadBench.x": "m", "Hydraulics.p_a": "Pa", "Controller.mode x": "", "time": "s"},
+    )
+    write_mat(tmp_path / "own.mat", res)
+    assert (tmp_path / "own.mat").read_bytes()[:19] == b"MATLAB 5.0 MAT-file"
+    # extra variables go through scipy.io.savemat: the reference
+    write_mat(tmp_path / "scipy.mat", res, extra={"marker": 1.0})
+    own, ref = _loaded(tmp_path / "own.mat"), _loaded(tmp_path / "scipy.mat")
+    assert ref.pop("marker").item() == 1.0
+    _same_mat_content(own, ref)
+    assert list(own["names"].ravel()[0]) == ["LoadBench.x"] and own["units"][2, 0].size == 0
+    assert np.array_equal(own["time_2"].ravel(), t + 1)
+    # what the own writer does not take goes to scipy (None): integers, matrices, non-ASCII
+    assert _mat5_bytes({"a": np.arange(3)}, {}) is None
+    assert _mat5_bytes({"a": np.ones((2, 2))}, {}) is None
+    assert _mat5_bytes({"a": t}, {"units": ["°C"]}) is None
+
+
+def test_mat_of_text_signals_is_written_by_scipy(tmp_path):
+    from eha_cosim.results.files import write_mat
+
+    t = np.arange(3.0)
+    res = Result(t, {"state": np.array(["a", "bb", "c"], dtype=object), "x": t}, {"x": "m"})
+    write_mat(tmp_path / "r.mat", res)
+    m = _loaded(tmp_path / "r.mat")
+    assert [str(c[0]) for c in m["state"].ravel()] == ["a", "bb", "c"]
+    assert np.array_equal(m["x"].ravel(), t)
+
+
 def test_as_result_of_master_like_object():
     from eha_cosim.results import as_result
 

@@ -37,7 +37,27 @@ __all__ = [
     "write_plots",
     "write_result_files",
     "mat_name",
+    "preload_writers",
+    "PLOT_FILES",
 ]
+
+#: the plots :func:`write_plots` can draw, in the order it draws them
+PLOT_FILES = ("position.png", "speed.png", "pressures.png", "bode.png", "checks.png")
+
+
+def preload_writers(plots: bool = True) -> None:
+    """Import what writing the files takes (pyarrow for result.csv, matplotlib's figure
+    and Agg canvas for the plots: about 0.4 s together) so that a caller can do it while
+    something else runs, e.g. in a thread while the master steps in its compiled kernel
+    (which releases the GIL). Nothing else."""
+    try:
+        import pyarrow  # noqa: F401
+        import pyarrow.csv  # noqa: F401
+    except ImportError:  # write_csv's pure-Python path
+        pass
+    if plots:
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
 
 
 def mat_name(name: str) -> str:
@@ -49,11 +69,13 @@ def mat_name(name: str) -> str:
 
 
 def write_mat(path, result, *, extra: Mapping[str, Any] | None = None) -> None:
-    """``result.mat`` (scipy.io.savemat, MATLAB 5 format): ``time`` and one variable per
-    signal (SI units, names made MATLAB-valid), plus ``names`` (the original names,
-    in the order of ``signals``) and ``units``."""
-    from scipy.io import savemat
-
+    """``result.mat`` (MATLAB 5 format): ``time`` and one variable per signal (SI units,
+    names made MATLAB-valid, column vectors), plus ``names`` (the original names, in the
+    order of ``signals``) and ``units`` (cell arrays of text). Written by
+    :func:`_mat5_bytes` when every signal is a vector of doubles (a run's result; no
+    scipy import, 0.2 s); anything else (``extra``, text or integer signals) by
+    scipy.io.savemat, uncompressed (zlib took a third of a long run's file time for a
+    few hundred kB saved)."""
     result = as_result(result)
     d: dict[str, Any] = {"time": result.time}
     names, units = [], []
@@ -66,14 +88,79 @@ def write_mat(path, result, *, extra: Mapping[str, Any] | None = None) -> None:
         d[n] = v
         names.append(k)
         units.append(result.units.get(k, ""))
-    d["names"] = np.array(names, dtype=object)
-    d["units"] = np.array(units, dtype=object)
-    for k, v in (extra or {}).items():
-        d[mat_name(k)] = v
-    buf = io.BytesIO()
-    # uncompressed: zlib took a third of a long run's file time for a few hundred kB saved
-    savemat(buf, d, do_compression=False, oned_as="column")
-    atomic_write_bytes(path, buf.getvalue())
+    data = None if extra else _mat5_bytes(d, {"names": names, "units": units})
+    if data is None:
+        from scipy.io import savemat
+
+        d["names"] = np.array(names, dtype=object)
+        d["units"] = np.array(units, dtype=object)
+        for k, v in (extra or {}).items():
+            d[mat_name(k)] = v
+        buf = io.BytesIO()
+        savemat(buf, d, do_compression=False, oned_as="column")
+        data = buf.getvalue()
+    atomic_write_bytes(path, data)
+
+
+# MATLAB 5 MAT-file (MathWorks, "MAT-File Format", level 5): a 128-byte header, then one
+# data element per variable; an element is a tag (uint32 type, uint32 byte count) and its
+# data padded to 8 bytes; a variable is a miMATRIX element holding the array flags
+# (class), the dimensions, the name and the values (column-major).
+_MI_INT8, _MI_INT32, _MI_UINT32, _MI_DOUBLE, _MI_MATRIX, _MI_UTF8 = 1, 5, 6, 9, 14, 16
+_MX_CELL, _MX_CHAR, _MX_DOUBLE = 1, 4, 6
+_MAT5_MAX = 2**31  # bytes in one element: larger results go to scipy (which says why)
+
+
+def _mat5_element(kind: int, payload: bytes) -> bytes:
+    return np.array([kind, len(payload)], "<u4").tobytes() + payload + b"\0" * (-len(payload) % 8)
+
+
+def _mat5_matrix(cls: int, dims: tuple[int, ...], name: str, body: bytes) -> bytes:
+    flags = np.array([cls, 0], "<u4").tobytes()
+    return _mat5_element(
+        _MI_MATRIX,
+        _mat5_element(_MI_UINT32, flags)
+        + _mat5_element(_MI_INT32, np.array(dims, "<i4").tobytes())
+        + _mat5_element(_MI_INT8, name.encode("ascii"))
+        + body,
+    )
+
+
+def _mat5_text(text: str, name: str = "") -> bytes:
+    """A char array: 1 x len (0 x 0 when empty, as MATLAB writes ''), UTF-8."""
+    raw = text.encode("utf-8")
+    if len(raw) != len(text):  # dims count characters; keep MATLAB's reading exact
+        raise ValueError("non-ASCII text")
+    return _mat5_matrix(
+        _MX_CHAR, (1, len(text)) if text else (0, 0), name, _mat5_element(_MI_UTF8, raw)
+    )
+
+
+def _mat5_bytes(columns: Mapping[str, Any], texts: Mapping[str, list[str]]) -> bytes | None:
+    """The MAT-file of ``columns`` (name -> 1-D float64 array, a column vector each) and
+    ``texts`` (name -> list of ASCII text, a column cell array each); None when a column
+    is not a vector of doubles, a text is not ASCII, or the file would be too large
+    (the caller then uses scipy.io.savemat)."""
+    header = b"MATLAB 5.0 MAT-file, written by eha-cosim"  # no date: the same run, the same bytes
+    parts = [
+        header.ljust(116, b" ")[:116],
+        b"\0" * 8,  # no subsystem data
+        np.array([0x0100], "<u2").tobytes(),  # version
+        b"IM",  # the little-endian indicator ('MI' read as a little-endian uint16)
+    ]
+    try:
+        for name, v in columns.items():
+            a = np.asarray(v)
+            if a.ndim != 1 or a.dtype != np.float64 or a.nbytes >= _MAT5_MAX:
+                return None
+            values = _mat5_element(_MI_DOUBLE, a.astype("<f8").tobytes())
+            parts.append(_mat5_matrix(_MX_DOUBLE, (a.size, 1), name, values))
+        for name, items in texts.items():
+            cells = b"".join(_mat5_text(t) for t in items)
+            parts.append(_mat5_matrix(_MX_CELL, (len(items), 1), name, cells))
+    except (ValueError, UnicodeEncodeError):
+        return None
+    return b"".join(parts)
 
 
 def json_safe(obj):
@@ -547,26 +634,30 @@ def write_plots(
     chirp_output: str | None = None,
     marks=None,
     checks=None,
+    only: Iterable[str] | None = None,
 ) -> list[Path]:
     """position.png, speed.png, pressures.png (those the data allow), checks.png (with
     ``checks``) and, when ``chirp_input`` names the chirp signal, bode.png of
     ``chirp_output`` (default the position) against it.  ``checks``: the evaluated checks
     (:func:`~eha_cosim.results.metrics.evaluate_check`), each with ``unit`` (the SI unit
     of its value) and optionally ``plot_window``, ``plot_t0`` and ``plot_band_levels``;
-    their bands are drawn where their signals are.  Returns the files written."""
+    their bands are drawn where their signals are.  ``only``: draw just these of
+    :data:`PLOT_FILES` (two processes can share the drawing).  Returns the files
+    written."""
     from .metrics import MetricError, frequency_response
 
     result = as_result(result)
     out = Path(out_dir)
+    wanted = set(PLOT_FILES if only is None else only)
     written = []
     for fn, name in (
         (plot_position, "position.png"),
         (plot_speed, "speed.png"),
         (plot_pressures, "pressures.png"),
     ):
-        if fn(result, out / name, title, checks=checks):
+        if name in wanted and fn(result, out / name, title, checks=checks):
             written.append(out / name)
-    if chirp_input is not None and chirp_input in result:
+    if "bode.png" in wanted and chirp_input is not None and chirp_input in result:
         y = chirp_output or _channel(result, ("x", "LoadBench.x"))
         if y is not None and y in result:
             try:
@@ -578,7 +669,11 @@ def write_plots(
                     fr, out / "bode.png", title or f"{y} / {chirp_input}", marks, checks=checks
                 )
                 written.append(out / "bode.png")
-    if checks and plot_checks(checks, out / "checks.png", title and f"{title}: checks"):
+    if (
+        "checks.png" in wanted
+        and checks
+        and plot_checks(checks, out / "checks.png", title and f"{title}: checks")
+    ):
         written.append(out / "checks.png")
     return written
 
