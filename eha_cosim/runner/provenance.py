@@ -50,6 +50,18 @@ def file_sha256(path: str | os.PathLike) -> str | None:
 
 
 def _versions() -> dict[str, str | None]:
+    """The versions (read once per process: the modules a process has loaded do not
+    change with a later install, and reading the metadata costs about 15 ms a run)."""
+    global _VERSIONS
+    if _VERSIONS is None:
+        _VERSIONS = _read_versions()
+    return dict(_VERSIONS)
+
+
+_VERSIONS: dict[str, str | None] | None = None
+
+
+def _read_versions() -> dict[str, str | None]:
     from importlib import metadata
 
     from ..version import __version__
