@@ -340,6 +340,47 @@ def test_cli_check_exit_codes(fmu_dir, tmp_path, capsys):
     assert "f_broken.yaml:3" in cap.err and "a_pass" in cap.out  # reports it, goes on
 
 
+def test_check_jobs_starts_the_longest_first_and_reports_in_file_order(
+    fmu_dir, tmp_path, capsys, monkeypatch
+):
+    from concurrent.futures import ProcessPoolExecutor
+
+    from eha_cosim.runner.collect import estimated_cost
+    from eha_cosim.runner.core import DEFAULT_STEP
+
+    d = tmp_path / "sc"
+    d.mkdir()
+    a = write(d, "a_short", RISE_OK, master="master: {step: 0.1 ms}\n")
+    b = write(d, "b_default_step", RISE_OK)
+    c = write(d, "c_fine", RISE_OK + MISS_FAILS, master="master: {step: 0.05 ms}\n")
+    # macro steps: (stop_time - start_time) / step, the master's default step if none
+    assert estimated_cost(a) == pytest.approx(2000)
+    assert estimated_cost(b) == pytest.approx(0.2 / DEFAULT_STEP)
+    assert estimated_cost(c) == pytest.approx(4000)
+    (d / "d_broken.yaml").write_text("name: [unclosed\n")
+    assert estimated_cost(d / "d_broken.yaml") == 0.0  # the loader reports it when it runs
+    (d / "d_broken.yaml").unlink()
+    assert main(["check", str(d), "-q"]) == 0
+    serial = capsys.readouterr().out
+    started = []
+    submit = ProcessPoolExecutor.submit
+
+    def recording(self, fn, *args, **kw):
+        started.append(Path(args[0]).stem)
+        return submit(self, fn, *args, **kw)
+
+    monkeypatch.setattr(ProcessPoolExecutor, "submit", recording)
+    assert main(["check", str(d), "-q", "--jobs", "2"]) == 0
+    parallel = capsys.readouterr().out
+    assert started == ["c_fine", "a_short", "b_default_step"]  # the most macro steps first
+
+    def order(text):
+        return re.findall(r"^(\w+) \(", text, flags=re.M)
+
+    assert order(serial) == order(parallel) == ["a_short", "b_default_step", "c_fine"]
+    assert "(2 jobs)" in parallel and "c_fine::fast" in parallel
+
+
 # --- progress bar ------------------------------------------------------------------------
 
 

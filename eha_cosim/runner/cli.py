@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 from ..errors import InputError
-from .collect import find_scenarios
+from .collect import estimated_cost, find_scenarios
 from .formatting import format_checks
 
 __all__ = ["register", "cmd_run", "cmd_check", "RUN_EXIT_CODES", "format_timing"]
@@ -163,12 +163,16 @@ def cmd_check(args) -> int:
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor
 
-        # forked workers inherit the loaded modules; the report keeps the file order
+        # forked workers inherit the loaded modules; the longest scenarios start first
+        # (by their macro steps), so that no long one is left running alone at the end;
+        # the report keeps the file order
+        order = sorted(range(len(files)), key=lambda i: -estimated_cost(files[i]))
         with ProcessPoolExecutor(min(jobs, len(files)), mp_context=mp.get_context("fork")) as ex:
-            futures = [
-                ex.submit(_check_one, p, args.out, args.overwrite, True, overrides) for p in files
-            ]
-            outcomes = [f.result() for f in futures]
+            futures = {
+                i: ex.submit(_check_one, files[i], args.out, args.overwrite, True, overrides)
+                for i in order
+            }
+            outcomes = [futures[i].result() for i in range(len(files))]
     else:
         outcomes = [_check_one(p, args.out, args.overwrite, args.quiet, overrides) for p in files]
     all_rows = []

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..errors import InputError
 
-__all__ = ["ScenarioChecks", "find_scenarios"]
+__all__ = ["ScenarioChecks", "find_scenarios", "estimated_cost"]
 
 
 class ScenarioChecks:
@@ -58,3 +58,25 @@ def find_scenarios(paths: Iterable[str | os.PathLike[str]] | None = None) -> lis
             seen.add(k)
             uniq.append(p)
     return uniq
+
+
+def estimated_cost(path: str | os.PathLike[str]) -> float:
+    """A rough cost of running a scenario file, for scheduling only (``check --jobs``
+    starts the longest first, so that none is left to run alone at the end): its number
+    of macro steps, (stop_time - start_time) / step, with the master's default step when
+    the file gives none. 0 when the file does not say (the loader reports what is wrong
+    with it when it runs). Cheap: plain YAML, no validation."""
+    import yaml
+
+    from ..master.cosim import DEFAULT_STEP
+    from ..units import parse_quantity
+
+    try:
+        y = yaml.load(Path(path).read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
+        master = y.get("master") or {}
+        step = master.get("step") if isinstance(master, dict) else None
+        span = parse_quantity(y["stop_time"], "s") - parse_quantity(y.get("start_time", 0), "s")
+        h = DEFAULT_STEP if step is None else parse_quantity(step, "s")
+        return max(0.0, span / h) if h > 0 else 0.0
+    except Exception:  # anything unreadable here is the loader's to report
+        return 0.0
