@@ -294,3 +294,22 @@ def test_coupling_check_stops_diverging_runs(name, alg, step):
         step_multiples=mult,
     ).run()
     assert r.status == "diverged", r.message
+
+
+def test_coupling_ratios_are_the_windows_figures_bit_for_bit():
+    """The vectorised windows give, bit for bit, what a loop over the windows gives (the
+    definition: per window of w steps, |mean residual| and RMS residual over the RMS
+    power carried + 1 W); a last partial window is left out."""
+    rng = np.random.default_rng(7)
+    for n, w in [(40001, 20), (1000, 7), (999, 1000), (12345, 129), (50, 50)]:
+        fo, ei, fi, eo = (rng.normal(size=n) * rng.lognormal(size=n) for _ in range(4))
+        res = C.step_residual(fo, ei, fi, eo)
+        pw = 0.5 * (np.abs(fo * ei) + np.abs(fi * eo))
+        net, rms = [], []
+        for a in range(0, n - w + 1, w):
+            p = math.sqrt(float(np.mean(pw[a : a + w] ** 2))) + 1.0
+            net.append(abs(float(np.mean(res[a : a + w]))) / p)
+            rms.append(math.sqrt(float(np.mean(res[a : a + w] ** 2))) / p)
+        got_net, got_rms = C.coupling_ratios(fo, ei, fi, eo, w)
+        assert len(got_net) == len(net) == n // w
+        assert np.array_equal(got_net, np.array(net)) and np.array_equal(got_rms, np.array(rms))
