@@ -12,6 +12,11 @@ its start to its exit (imports, loading, the master, metrics, result files, plot
 "master" is the master's own stepping as the run records it (`master_wall_time` in
 summary.json). Overhead = whole - master: the part of the run that is not the
 co-simulation, the one issue 14 bounds (<= 0.6 s for the 15 s chirp with plots).
+"CPU" is the processor time of the run's process and its plot child (user + system):
+on a loaded machine the wall times measure the other users' jobs as much as ours, the
+CPU time much less. Work done while the master steps (the writers' imports) shows as
+less overhead on an idle machine and as a longer master on a loaded one: read the whole
+run and the CPU time as well.
 
 Candidates (this checkout and `--baseline`) run interleaved, repetition by repetition,
 so that they meet the same load: the machine is shared, absolute times vary by several
@@ -27,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -37,19 +43,27 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent.parent
 
 
-def one_run(checkout: Path, scenario: str, out: Path, plots: bool) -> tuple[float, float]:
-    """(whole wall, master wall) of one fresh process running ``scenario``."""
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def one_run(checkout: Path, scenario: str, out: Path, plots: bool) -> tuple[float, float, float]:
+    """(whole wall, master wall, CPU seconds of the process and its plot child) of one
+    fresh process running ``scenario``."""
     argv = [sys.executable, "-m", "eha_cosim.cli", "run", scenario, "-q", "--out", str(out)]
     if not plots:
         argv.append("--no-plots")
     env = {**os.environ, "PYTHONPATH": str(checkout)}
+    c0 = _children_cpu()
     t0 = time.perf_counter()
     p = subprocess.run(argv, cwd=checkout, env=env, capture_output=True, text=True, check=False)
     wall = time.perf_counter() - t0
+    cpu = _children_cpu() - c0
     if p.returncode != 0:
         raise SystemExit(f"{checkout}: run failed ({p.returncode}): {p.stderr[-800:]}")
     s = json.loads((out / "summary.json").read_text())
-    return wall, float(s["master_wall_time"])
+    return wall, float(s["master_wall_time"]), cpu
 
 
 def _knows_jobs(checkout: Path) -> bool:
@@ -97,7 +111,7 @@ def main(argv=None) -> int:
         f"load average before: {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs "
         "(a shared machine: read the ratios, not the absolute times)"
     )
-    times: dict[str, list[tuple[float, float]]] = {n: [] for n, _ in candidates}
+    times: dict[str, list[tuple[float, float, float]]] = {n: [] for n, _ in candidates}
     with tempfile.TemporaryDirectory(prefix="eha_bench_") as tmp:
         for r in range(args.repeats):
             for name, path in candidates:
@@ -109,22 +123,30 @@ def main(argv=None) -> int:
     )
     print(
         f"  {'':16s} {'whole run [s]':>15s} {'master [s]':>13s} {'overhead [s]':>14s} "
-        f"{'whole/master':>13s}"
+        f"{'whole/master':>13s} {'CPU [s]':>13s}"
     )
     for name, _ in candidates:
-        w = [a for a, _ in times[name]]
-        m = [b for _, b in times[name]]
-        o = [a - b for a, b in times[name]]
+        w = [a for a, _, _ in times[name]]
+        m = [b for _, b, _ in times[name]]
+        o = [a - b for a, b, _ in times[name]]
+        c = [x for _, _, x in times[name]]
         print(
             f"  {name:16s} {min(w):6.2f} / {statistics.median(w):5.2f}  "
             f"{min(m):5.2f} / {statistics.median(m):5.2f}  "
             f"{min(o):5.2f} / {statistics.median(o):5.2f}  "
-            f"{min(x / y for x, y in times[name]):12.2f}x"
+            f"{min(x / y for x, y, _ in times[name]):12.2f}x  "
+            f"{min(c):5.2f} / {statistics.median(c):5.2f}"
         )
     if len(candidates) == 2:
-        a = min(x - y for x, y in times[candidates[0][0]])
-        b = min(x - y for x, y in times[candidates[1][0]])
-        print(f"  overhead, this checkout / baseline: {a / b:.2f}")
+        (n0, _), (n1, _) = candidates
+        for what, f in (
+            ("whole run", lambda r: r[0]),
+            ("overhead", lambda r: r[0] - r[1]),
+            ("CPU", lambda r: r[2]),
+        ):
+            a = min(f(r) for r in times[n0])
+            b = min(f(r) for r in times[n1])
+            print(f"  {what}, this checkout / baseline: {a / b:.2f}")
     if args.check:
         print("\neha-cosim check scenarios/ (cold: every scenario run in full):")
         for name, path in candidates:

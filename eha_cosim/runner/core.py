@@ -947,7 +947,7 @@ def _unlink(directory: Path, name: str) -> None:
 def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bool) -> dict:
     """result.csv, result.mat, plots, then summary.json (last: its ``complete`` vouches
     for the set).  A stale summary.json is removed first, stale plots afterwards."""
-    from ..results.files import write_plots, write_result_files
+    from ..results.files import preload_writers, write_plots, write_result_files
     from ..scenario.signals import Chirp
 
     out.mkdir(parents=True, exist_ok=True)
@@ -988,6 +988,7 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
         # cores, half the wait. The child takes the Bode plot (the costliest, two
         # log-scaled panels) or else the speed plot, and the checks.
         theirs = ("bode.png" if chirp_out else "speed.png", "checks.png")
+        preload_writers(plots=True)  # imported once, before the fork (done: no cost)
         waiter = _in_child(lambda: render(theirs))
         write_result_files(out, result, summary=False)
         mine = render([n for n in _PLOT_FILES if n not in theirs])
