@@ -47,9 +47,8 @@ PLOT_FILES = ("position.png", "speed.png", "pressures.png", "bode.png", "checks.
 
 def preload_writers(plots: bool = True) -> None:
     """Import what writing the files takes (pyarrow for result.csv, matplotlib's figure
-    and Agg canvas for the plots: about 0.4 s together) so that a caller can do it while
-    something else runs, e.g. in a thread while the master steps in its compiled kernel
-    (which releases the GIL). Nothing else."""
+    and Agg canvas for the plots: about 0.4 s together), e.g. before forking processes
+    that share the drawing, so that they do not import it each. Nothing else."""
     try:
         import pyarrow  # noqa: F401
         import pyarrow.csv  # noqa: F401

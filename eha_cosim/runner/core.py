@@ -664,9 +664,6 @@ def run_scenario(
     algorithm = make_algorithm(
         settings["algorithm"], **({k: v for k, v in opts.items() if v is not None})
     )
-    write_files = write_files and out_dir is not None
-    # the file writers' imports (about 0.4 s) are done in a thread while the master steps
-    preload = _Preload(plots) if write_files else None
     try:
         sim = CoSimulation(
             sysd,
@@ -679,7 +676,7 @@ def run_scenario(
             record=record,
             step_multiples=settings["step_multiples"],
             extrapolation=settings["extrapolation"],
-            progress=progress if preload is None else preload.on_progress(progress),
+            progress=progress,
             bounds=bounds,
         )  # the EHA systems carry eha.BOUNDS
     except InputError as e:
@@ -689,6 +686,7 @@ def run_scenario(
             scenario.lines.get(key) if key else None,
             key,
         ) from None
+    write_files = write_files and out_dir is not None
     if write_files:
         from ..paths import claim_output_dir
 
@@ -699,11 +697,7 @@ def run_scenario(
         # vouches for the set; every file is written again, atomically, at the end)
         for name in ("summary.json", "result.csv", "result.mat", *_PLOT_FILES):
             _unlink(Path(out_dir), name)
-    try:
-        res = sim.run()
-    finally:
-        if preload is not None:
-            preload.join()
+    res = sim.run()
     if settings["step"] is None:
         settings["step"] = sim.step
     if record is None:
@@ -808,46 +802,6 @@ def run_scenario(
         scenario=scenario,
         cosim=res,
     )
-
-
-class _Preload:
-    """Imports the file writers (:func:`~eha_cosim.results.files.preload_writers`) in a
-    thread while the master steps: its compiled kernel releases the GIL, so on a machine
-    with a free core the imports cost no wall time. The thread starts at the master's
-    first progress report (``on_progress`` wraps the caller's callback), when the FMUs
-    are loaded: fmpy changes the working directory while it loads an FMU's binary, and
-    matplotlib reads ``./matplotlibrc`` when imported. A failed import is left to the
-    writer, which imports again and reports it."""
-
-    def __init__(self, plots: bool):
-        self.plots = plots
-        self._thread = None
-
-    def on_progress(self, progress: Callable[[float, float], None] | None):
-        def report(t: float, t_end: float) -> None:
-            if self._thread is None:
-                import threading
-
-                self._thread = threading.Thread(
-                    target=self._work, name="eha-cosim-preload", daemon=True
-                )
-                self._thread.start()
-            if progress is not None:
-                progress(t, t_end)
-
-        return report
-
-    def _work(self) -> None:
-        from ..results.files import preload_writers
-
-        try:
-            preload_writers(self.plots)
-        except Exception:
-            pass
-
-    def join(self) -> None:
-        if self._thread is not None:
-            self._thread.join()
 
 
 def _with_options(scenario, stop_time, step, algorithm, record):
@@ -988,7 +942,8 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
         # cores, half the wait. The child takes the Bode plot (the costliest, two
         # log-scaled panels) or else the speed plot, and the checks.
         theirs = ("bode.png" if chirp_out else "speed.png", "checks.png")
-        preload_writers(plots=True)  # imported once, before the fork (done: no cost)
+        # matplotlib imported once, here, and inherited by the child (0.4 s: not twice)
+        preload_writers(plots=True)
         waiter = _in_child(lambda: render(theirs))
         write_result_files(out, result, summary=False)
         mine = render([n for n in _PLOT_FILES if n not in theirs])
