@@ -964,19 +964,38 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
     )
 
 
-def _in_child(fn):
+def _a_core_is_free() -> bool:
+    """Whether a forked child would get a core of its own: the machine's 1-minute load
+    average (every user's runnable tasks) is below the CPUs this process may use minus
+    one. On a busy machine a child only shares our core: the fork costs CPU (copied
+    pages, fonts loaded twice: 0.2 s for the chirp's plots) and no wall time is saved
+    (bench/run_overhead.py: the whole run 0.3 s slower at a load of 3 on 2 CPUs)."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return cpus > 1
+    return load < cpus - 1
+
+
+def _in_child(fn, *, only_if_free: bool = True):
     """Run ``fn()`` (its result: JSON data) in a forked child; returns a function that
     waits for it and gives the result. Where fork is not available (or this process has
-    other threads), or the child fails, ``fn`` runs here instead (when waited for): the
-    result is the same, only later."""
+    other threads), no core is free for it (``only_if_free``, :func:`_a_core_is_free`),
+    or the child fails, ``fn`` runs here instead (when waited for): the result is the
+    same, only later."""
     import json
     import threading
 
     if (
         not hasattr(os, "fork")
         or os.environ.get("EHA_COSIM_NO_FORK")
-        or threading.active_count() > 1
-    ):  # forking a threaded program can deadlock
+        or threading.active_count() > 1  # forking a threaded program can deadlock
+        or (only_if_free and not _a_core_is_free())
+    ):
         return fn
     r, w = os.pipe()
     try:
