@@ -287,7 +287,7 @@ def coupling_ratios(
     pw = 0.5 * (np.abs(fo * ei) + np.abs(fi * eo))
     k = len(fo) // w if w > 0 else 0  # the whole windows [a, a + w), a = 0, w, 2w, ...
     # one row per window: numpy's mean along a row sums as it does for the slice alone,
-    # so the figures are those of a loop over the windows, bit for bit, 100x faster
+    # so the figures are those of a loop over the windows, bit for bit, 7x faster
     r = res[: k * w].reshape(k, w)
     p = np.sqrt(np.mean(pw[: k * w].reshape(k, w) ** 2, axis=1)) + 1.0
     return np.abs(np.mean(r, axis=1)) / p, np.sqrt(np.mean(r**2, axis=1)) / p
