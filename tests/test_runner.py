@@ -379,6 +379,9 @@ def test_check_jobs_starts_the_longest_first_and_reports_in_file_order(
 
     assert order(serial) == order(parallel) == ["a_short", "b_default_step", "c_fine"]
     assert "(2 jobs)" in parallel and "c_fine::fast" in parallel
+    # each scenario's line names the whole run and the master's stepping
+    line = r"^c_fine \(.*\): ok, whole run \d+\.\d s wall, master stepping \d+\.\d s$"
+    assert re.search(line, serial, flags=re.M), serial
 
 
 # --- progress bar ------------------------------------------------------------------------

@@ -141,6 +141,7 @@ def _check_one(
         "complete": out.complete,
         "message": s.get("message"),
         "wall": s["wall_time"],
+        "master": s.get("master_wall_time"),
         "n_bad": len(out.failed_checks),
         "n_ok": sum(1 for c in out.checks if c.get("ok")),
         "n": len(out.checks),
@@ -184,7 +185,8 @@ def cmd_check(args) -> int:
             all_rows.append((o["name"], "ERROR", 0.0, 0, 0))
             continue
         state = o["status"] if o["complete"] else f"{o['status']} (INCOMPLETE)"
-        print(f"{o['name']} ({o['path']}): {state}, {o['wall']:.1f} s")
+        master = f", master stepping {o['master']:.1f} s" if o.get("master") else ""
+        print(f"{o['name']} ({o['path']}): {state}, whole run {o['wall']:.1f} s wall{master}")
         if not o["complete"]:
             print(f"  {o['message']}")
         if o["table"]:
