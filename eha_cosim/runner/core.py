@@ -901,7 +901,7 @@ def _unlink(directory: Path, name: str) -> None:
 def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bool) -> dict:
     """result.csv, result.mat, plots, then summary.json (last: its ``complete`` vouches
     for the set).  A stale summary.json is removed first, stale plots afterwards."""
-    from ..results.files import write_plots, write_result_files
+    from ..results.files import preload_writers, write_plots, write_result_files
     from ..scenario.signals import Chirp
 
     out.mkdir(parents=True, exist_ok=True)
@@ -922,7 +922,7 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
         title = scenario.name + ("" if result.complete else " (INCOMPLETE)")
         pchecks = plot_checks(scenario, checks, result)
 
-        def render():
+        def render(only):
             return [
                 p.name
                 for p in write_plots(
@@ -933,14 +933,22 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
                     chirp_output=chirp_out,
                     marks=marks or None,
                     checks=pchecks,
+                    only=only,
                 )
             ]
 
-        # the plots (the slowest file) are drawn by a forked child while this process
-        # writes result.csv and result.mat: two cores, half the wait
-        waiter = _in_child(render)
+        # the plots (the slowest files, about 0.1-0.3 s each) are shared between a forked
+        # child and this process, which writes result.csv and result.mat first: two
+        # cores, half the wait. The child takes the Bode plot (the costliest, two
+        # log-scaled panels) or else the speed plot, and the checks.
+        theirs = ("bode.png" if chirp_out else "speed.png", "checks.png")
+        # matplotlib imported once, here, and inherited by the child (0.4 s: not twice)
+        preload_writers(plots=True)
+        waiter = _in_child(lambda: render(theirs))
         write_result_files(out, result, summary=False)
-        pngs = waiter()
+        mine = render([n for n in _PLOT_FILES if n not in theirs])
+        drawn = set(mine) | set(waiter())
+        pngs = [n for n in _PLOT_FILES if n in drawn]
     else:
         write_result_files(out, result, summary=False)
     for name in _PLOT_FILES:
@@ -956,19 +964,38 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
     )
 
 
-def _in_child(fn):
+def _a_core_is_free() -> bool:
+    """Whether a forked child would get a core of its own: the machine's 1-minute load
+    average (every user's runnable tasks) is below the CPUs this process may use minus
+    one. On a busy machine a child only shares our core: the fork costs CPU (copied
+    pages, fonts loaded twice: 0.2 s for the chirp's plots) and no wall time is saved
+    (bench/run_overhead.py: the whole run 0.3 s slower at a load of 3 on 2 CPUs)."""
+    try:
+        cpus = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        cpus = os.cpu_count() or 1
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return cpus > 1
+    return load < cpus - 1
+
+
+def _in_child(fn, *, only_if_free: bool = True):
     """Run ``fn()`` (its result: JSON data) in a forked child; returns a function that
     waits for it and gives the result. Where fork is not available (or this process has
-    other threads), or the child fails, ``fn`` runs here instead (when waited for): the
-    result is the same, only later."""
+    other threads), no core is free for it (``only_if_free``, :func:`_a_core_is_free`),
+    or the child fails, ``fn`` runs here instead (when waited for): the result is the
+    same, only later."""
     import json
     import threading
 
     if (
         not hasattr(os, "fork")
         or os.environ.get("EHA_COSIM_NO_FORK")
-        or threading.active_count() > 1
-    ):  # forking a threaded program can deadlock
+        or threading.active_count() > 1  # forking a threaded program can deadlock
+        or (only_if_free and not _a_core_is_free())
+    ):
         return fn
     r, w = os.pipe()
     try:
