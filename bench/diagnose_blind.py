@@ -38,7 +38,16 @@ def main():
         help="give each case a healthy recording of the same plant (--baseline)",
     )
     ap.add_argument("--json", default=None)
+    ap.add_argument(
+        "--table",
+        default=None,
+        metavar="JSON",
+        help="print the Markdown tables (per cell, rates) of an earlier run's --json and stop",
+    )
     a = ap.parse_args()
+    if a.table:
+        print(markdown(json.loads(Path(a.table).read_text())["rows"]))
+        return
     seeds = [int(s) for s in a.seeds.split(",")]
     cells = [c for c in CELLS if a.cells is None or c.name in a.cells.split(",")]
     rows = []
@@ -109,6 +118,67 @@ def main():
     if a.json:
         Path(a.json).parent.mkdir(parents=True, exist_ok=True)
         Path(a.json).write_text(json.dumps({"rows": rows, "rates": rt}, indent=1, default=str))
+
+
+def markdown(rows) -> str:
+    """The per-cell outcome table and the four rates, as docs/diagnose.md shows them."""
+    cells = {}
+    for r in rows:
+        cells.setdefault(r["truth"]["cell"], []).append(r)
+    out = [
+        "| cell | kind | right | wrong | unexplained | nothing missing | visible | named (by seed) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, rs in cells.items():
+        n = {k: sum(x["outcome"] == k for x in rs) for k in ("right", "wrong", "unexplained")}
+        nm = sum(x["outcome"] == "nothing_missing" for x in rs)
+        kind = rs[0]["truth"]["kind"]
+        vis = (
+            f"{sum(x['truth']['visible'] for x in rs)}/{len(rs)}"
+            if rs[0]["truth"]["effects"]
+            else "—"
+        )
+        named = ", ".join(f"{x['truth']['seed']}: {x['named'] or '—'}" for x in rs)
+        right = n["right"] if kind in ("catalogue", "pair") else "—"
+        out.append(
+            f"| {name} | {kind} | {right} | {n['wrong']} | {n['unexplained']} | {nm} | {vis} "
+            f"| {named} |"
+        )
+    rt = rates(rows)
+    walls = sorted(r["wall_s"] for r in rows)
+
+    def frac(x, n):
+        return f"{round(x * n)}/{n} = {x:.0%}" if n else "—"
+
+    targets = (
+        ("right names, visible catalogue effects", "right_names_visible", "n_visible", "≥", 0.9),
+        ("wrong names, all cases", "wrong_names", "n_all", "≤", 0.05),
+        (
+            "false alarms, effect-free mismatched data",
+            "false_alarms_effect_free",
+            "n_effect_free",
+            "≤",
+            0.1,
+        ),
+        (
+            '"unexplained", out-of-catalogue effects',
+            "unexplained_out_of_catalogue",
+            "n_ooc",
+            "≥",
+            0.8,
+        ),
+    )
+    out += ["", "| rate | measured | target | met |", "|---|---|---|---|"]
+    for label, key, n_key, op, target in targets:
+        x, n = rt[key], rt[n_key]
+        met = "—" if not n else ("yes" if (x >= target if op == "≥" else x <= target) else "**no**")
+        out.append(f"| {label} | {frac(x, n)} | {op} {target:.0%} | {met} |")
+    out += [
+        "",
+        f"{len(rows)} cases; wall time per diagnosis: median {walls[len(walls) // 2]:.0f} s "
+        f"({walls[0]:.0f}–{walls[-1]:.0f} s).",
+    ]
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

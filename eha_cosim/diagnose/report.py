@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..results import atomic_open, atomic_write_text
 from .catalogue import EFFECTS
 
 __all__ = ["write_report"]
@@ -55,7 +56,8 @@ def _plot_channels(path, t, meas, sims, labels, channels, title):
     axes[-1][0].set_xlabel("time [s]")
     axes[-1][1].set_xlabel("time [s]")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_open(path, "wb") as fh:  # never a half-written plot
+        fig.savefig(fh, format="png", dpi=90)
     plt.close(fig)
 
 
@@ -88,7 +90,8 @@ def _plot_regimes(path, gaps, labels, channels):
         if j == 0:
             ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_open(path, "wb") as fh:  # never a half-written plot
+        fig.savefig(fh, format="png", dpi=90)
     plt.close(fig)
 
 
@@ -149,8 +152,7 @@ def write_report(
     )
     plots.append("residual_by_regime.png")
     report["plots"] = plots
-    with open(out / "report.json", "w") as fh:
-        json.dump(_json(report), fh, indent=1)
+    atomic_write_text(out / "report.json", json.dumps(_json(report), indent=1))
     md = [
         f"# Diagnosis: {Path(report['scenario']).name}",
         "",
@@ -298,4 +300,4 @@ def write_report(
         "",
         f"Wall time {report['wall_time_s']:.0f} s.",
     ]
-    (out / "report.md").write_text("\n".join(md) + "\n")
+    atomic_write_text(out / "report.md", "\n".join(md) + "\n")
