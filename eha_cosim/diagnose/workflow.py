@@ -66,8 +66,13 @@ class Settings:
     jobs: int = 2
     try_pairs: bool = True
     # wall-time target of one diagnosis: the budgets above shrink to fit it, from the
-    # measured cost of one simulation (None: no limit)
+    # reference cost of one simulation (None: no limit)
     time_budget_s: float | None = 120.0
+    # wall seconds one simulation takes per simulated second on the reference machine
+    # (2 x86_64 cores: load110_short's 0.6 s in 0.11 s, the 15 s inertia chirp in 2.5 s);
+    # the budgets are sized from it, so a verdict does not depend on the machine's load.
+    # None: from the measured cost of one simulation here
+    reference_cost: float | None = 0.18
     # decision thresholds (docs/diagnose.md)
     gap_ratio: float = 1.5  # rss/N above this on a channel: a gap to explain
     delta_bic: float = -10.0  # joint fit vs calibration alone: at least this lower BIC
@@ -567,9 +572,20 @@ def diagnose(
     data = _Data(scenario, measured_paths[0], base_fmus, log)
     t_sim0 = time.perf_counter()  # a second run: the first one loads the FMUs
     data.sim.run({})
-    st = _fit_budget(
-        st, time.perf_counter() - t_sim0, len(table), len(cands), baseline is not None, log
+    t_measured = time.perf_counter() - t_sim0
+    span = float(data.t[-1] - data.t[0])
+    # the budget from the reference cost of a simulated second, not from this machine's
+    # momentary load: the same data get the same search, hence the same verdict
+    t_sim = st.reference_cost * span if st.reference_cost else t_measured
+    log(
+        f"one simulation: {t_measured:.2f} s here"
+        + (
+            f", {t_sim:.2f} s on the reference machine (the budget's basis)"
+            if st.reference_cost
+            else ""
+        )
     )
+    st = _fit_budget(st, t_sim, len(table), len(cands), baseline is not None, log)
     held_data = [_Data(scenario, p, base_fmus, log) for p in measured_paths[1:]]
     channels, sizes, N = data.channels, data.sizes, data.N
     nominals = _nominals(scenario, base_fmus, [u.var for u in table])
@@ -682,66 +698,13 @@ def diagnose(
                         ranked[i] = new
                 ranked.sort(key=lambda c: c["bic"])
             if st.global_top:
-                byk = {f["key"]: f for f in fits}
-                lead, warm = ranked[: st.global_top], {}
-                if data.decoupled is not None:
-                    # the effects that close most of their own half's residual, with the
-                    # coupled fits' best: the coupled ranking alone is blind where the
-                    # calibration the effects were fitted on is distorted
-                    screen, warm = _decoupled_screen(
-                        pool, data, scenario, cal_params, applicable, cat, st, cs.n_eff
-                    )
-                    log(
-                        "decoupled screening (share of its half's residual each closes): "
-                        + ", ".join(
-                            f"{e} {x:.0%}" for e, x in sorted(screen.items(), key=lambda kv: -kv[1])
-                        )
-                    )
-                    byk_r = {c["key"]: c for c in ranked}
-                    keys = [e for e in sorted(screen, key=lambda e: -screen[e]) if screen[e] > 0.1]
-                    keys = keys[: st.global_top]
-                    best = ranked[0]["key"] if ranked and ranked[0]["significant"] else None
-                    if st.global_top > 1 and best and best not in keys:
-                        keys = keys[: st.global_top - 1] + [best]
-                    elif not keys and best:
-                        keys = [best]
-                    lead = [byk_r[k] for k in keys if k in byk_r]
-                log(
-                    f"multi-start joint fit of {', '.join(c['key'] for c in lead)} with the "
-                    "uncertain set, and each recalibrated without the effect ..."
+                ranked, refit = _global_stage(
+                    ctx, ranked, fits, cal, data, scenario, applicable, nominals, log
                 )
-                better = None  # a calibration-only explanation better than the calibration
-                for c in lead:
-                    new, off = _global_joint(
-                        ctx, byk[c["key"]], c, st, data, scenario, log, warm.get(c["key"])
-                    )
-                    if new["rss"] < c["rss"]:
-                        ranked[ranked.index(c)] = new
-                    if _penalised(off, u_prior, w_prior) < _penalised(cal, u_prior, w_prior) and (
-                        better is None
-                        or _penalised(off, u_prior, w_prior)
-                        < _penalised(better[1], u_prior, w_prior)
-                    ):
-                        better = (c["key"], off)
-                if better is not None:
-                    # every candidate is judged against the best calibration found
-                    key, off = better
-                    off.runs = cal.runs
-                    if off.sim is None:
-                        off.sim = data.nominal
-                    cal = off
-                    cs = _cal_state(cal, data, cal_params, w_prior, nominals, st)
-                    refined_by = key
-                    log(
-                        f"recalibrated without {key} from its joint point: a better "
-                        f"calibration, rss/N {cs.rss / N:.3g}; candidates judged against it"
-                    )
-                    ctx = _ctx_of(
-                        pool, cs, cal_params, u_prior, w_prior, data, floor_energy, cat, st
-                    )
-                    ranked = [_score(ctx, *c["state"]) | _recheck(c) for c in ranked]
+                if refit is not None:
+                    # a better calibration-only explanation: every candidate judged again
+                    refined_by, cal, cs, ctx = refit
                     signatures = _default_signatures(pool, cs, applicable, cat)
-                ranked.sort(key=lambda c: c["bic"])
             for c in ranked:
                 if c["rss"] < cs.rss and np.any(c["r"] != cs.r):
                     signatures[c["key"]] = cs.r - c["r_fixed"]
@@ -1282,6 +1245,70 @@ def _joint_lm(ctx, f, cand, iterations):
         ps,
         {"ue": res.u[:k], "uc": res.u[k:], "r": res.r, "sim": res.sim, "rss": res.cost, "H": H},
     )
+
+
+def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, log):
+    """The leading candidates' multi-start joint fits (decoupled screening, the halves
+    refitted with the effect, the coupled LM from there) and each joint point
+    recalibrated without its effect.  Returns the candidates and, when such a
+    recalibration beats the calibration, (candidate key, the new calibration, its
+    state, the context judging against it) — else None."""
+    st, u_prior, w_prior = ctx.st, ctx.u_prior, ctx.w_prior
+    byk = {f["key"]: f for f in fits}
+    lead, warm = ranked[: st.global_top], {}
+    if data.decoupled is not None:
+        # the effects that close most of their own half's residual, with the coupled
+        # fits' best: the coupled ranking alone is blind where the calibration the
+        # effects were fitted on is distorted
+        screen, warm = _decoupled_screen(
+            ctx.pool, data, scenario, ctx.cal_params, applicable, ctx.cat, st, ctx.n_eff
+        )
+        log(
+            "decoupled screening (share of its half's residual each closes): "
+            + ", ".join(f"{e} {x:.0%}" for e, x in sorted(screen.items(), key=lambda kv: -kv[1]))
+        )
+        byk_r = {c["key"]: c for c in ranked}
+        keys = [e for e in sorted(screen, key=lambda e: -screen[e]) if screen[e] > 0.1]
+        keys = keys[: st.global_top]
+        best = ranked[0]["key"] if ranked and ranked[0]["significant"] else None
+        if st.global_top > 1 and best and best not in keys:
+            keys = keys[: st.global_top - 1] + [best]
+        elif not keys and best:
+            keys = [best]
+        lead = [byk_r[k] for k in keys if k in byk_r]
+    log(
+        f"multi-start joint fit of {', '.join(c['key'] for c in lead)} with the "
+        "uncertain set, and each recalibrated without the effect ..."
+    )
+    ranked = list(ranked)
+    better = None  # a calibration-only explanation better than the calibration
+    for c in lead:
+        new, off = _global_joint(ctx, byk[c["key"]], c, st, data, scenario, log, warm.get(c["key"]))
+        if new["rss"] < c["rss"]:
+            ranked[ranked.index(c)] = new
+        if _penalised(off, u_prior, w_prior) < _penalised(cal, u_prior, w_prior) and (
+            better is None
+            or _penalised(off, u_prior, w_prior) < _penalised(better[1], u_prior, w_prior)
+        ):
+            better = (c["key"], off)
+    refit = None
+    if better is not None:
+        key, off = better
+        off.runs = cal.runs
+        if off.sim is None:
+            off.sim = data.nominal
+        cs = _cal_state(off, data, ctx.cal_params, w_prior, nominals, st)
+        log(
+            f"recalibrated without {key} from its joint point: a better "
+            f"calibration, rss/N {cs.rss / data.N:.3g}; candidates judged against it"
+        )
+        ctx = _ctx_of(
+            ctx.pool, cs, ctx.cal_params, u_prior, w_prior, data, ctx.floor_energy, ctx.cat, st
+        )
+        ranked = [_score(ctx, *c["state"]) | _recheck(c) for c in ranked]
+        refit = (key, off, cs, ctx)
+    ranked.sort(key=lambda c: c["bic"])
+    return ranked, refit
 
 
 def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
