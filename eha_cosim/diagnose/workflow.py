@@ -1048,11 +1048,7 @@ def _candidate_job(effects, calibrated, cat, budget, n_eff, warm=None):
     """A fit job for ``effects``' magnitude parameters with the calibration fixed;
     starts at the nominal/default values and each parameter's extra starts, or at
     ``warm`` (``{var: value}`` of an earlier fit)."""
-    params = []
-    for eid in effects:
-        e = EFFECTS[eid]
-        for p in e.params:
-            params.append((f"{e.host}.{p.name}", p))
+    params = _effect_params(effects)
     starts = []
     if warm:
         starts.append(dict(warm))
@@ -1138,10 +1134,7 @@ def _joint_all(ctx, fits, rounds: int = 2):
     idx = np.flatnonzero(ctx.free)
     states = []
     for f in fits:
-        ps = []
-        for eid in f["effects"]:
-            e = EFFECTS[eid]
-            ps += [(f"{e.host}.{p.name}", p) for p in e.params]
+        ps = _effect_params(f["effects"])
         ue = np.array([p.to_u(f["values"][v]) for v, p in ps])
         states.append(
             {
@@ -1220,20 +1213,29 @@ def _joint_all(ctx, fits, rounds: int = 2):
     return ranked
 
 
+def _effect_params(effects) -> list:
+    """(FMU.var, Param) of every magnitude parameter of ``effects``."""
+    return [(f"{EFFECTS[e].host}.{p.name}", p) for e in effects for p in EFFECTS[e].params]
+
+
+def _joint_point(ctx, f, cand):
+    """The joint problem of candidate ``cand``: its effect parameters, the start in u
+    (effect, then the uncertain set), the prior's centre and weights (none on the
+    effect)."""
+    ps = _effect_params(f["effects"])
+    ue = np.array([p.to_u(cand["effect_values"][v]) for v, p in ps])
+    uc = np.array([p.to_u(cand["values"][v]) for v, p in ctx.cal_params])
+    u_prior = np.concatenate([ue, ctx.u_prior])
+    w = np.concatenate([np.zeros(len(ps)), ctx.w_prior])
+    return ps, np.concatenate([ue, uc]), u_prior, w
+
+
 def _joint_lm(ctx, f, cand, iterations):
     """A full Levenberg-Marquardt fit of the effect's parameters (no prior) together with
     the whole uncertain set (its prior), from the best point the linearised step found."""
-    ps = []
-    for eid in f["effects"]:
-        e = EFFECTS[eid]
-        ps += [(f"{e.host}.{p.name}", p) for p in e.params]
+    ps, u0, u_prior, w = _joint_point(ctx, f, cand)
     k = len(ps)
-    ue = np.array([p.to_u(cand["effect_values"][v]) for v, p in ps])
-    uc = np.array([p.to_u(cand["values"][v]) for v, p in ctx.cal_params])
     run_many = ctx.pool.runner(ctx.cal_params, fmus=f["fmus"], extra=ps)
-    u0 = np.concatenate([ue, uc])
-    u_prior = np.concatenate([ue, ctx.u_prior])
-    w = np.concatenate([np.zeros(k), ctx.w_prior])
     res = lm_fit(run_many, u0, u_prior, w, iterations, start=(cand["r"], cand["sim"]))
     J = res.jac if res.jac is not None else np.zeros((ctx.N, len(u0)))
     H = J.T @ J + np.diag(w**2)
@@ -1320,16 +1322,9 @@ def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
     LMResult of the recalibration without the effect)."""
     from .calibrate import lm_fit as _lm
 
-    ps = []
-    for eid in f["effects"]:
-        e = EFFECTS[eid]
-        ps += [(f"{e.host}.{p.name}", p) for p in e.params]
+    ps, u0, u_prior, w = _joint_point(ctx, f, cand)
     k = len(ps)
-    ue = np.array([p.to_u(cand["effect_values"][v]) for v, p in ps])
-    uc = np.array([p.to_u(cand["values"][v]) for v, p in ctx.cal_params])
-    u0 = np.concatenate([ue, uc])
-    u_prior = np.concatenate([ue, ctx.u_prior])
-    w = np.concatenate([np.zeros(k), ctx.w_prior])  # no prior on the effect
+    ue = u0[:k]
     dec, runs_dec = [], 0
     if st.decoupled and data.decoupled is not None:
         # the half that hosts the effect, fitted alone with it from the decoupled
