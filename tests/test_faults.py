@@ -132,6 +132,14 @@ def _check_incomplete(out: Path, proc, *, status, fmu, variable, t_fault, words=
 
 
 @pytest.mark.parametrize("kind,label", [("error", "error"), ("discard", "discard")])
+def _as_from_a_shell():
+    """The CLI as a shell starts it: SIGINT and SIGTERM delivered and not ignored. The
+    pytest process may hand its children an ignored or blocked SIGINT (seen in the whole
+    suite after the diagnose tests; not root-caused), which survives exec."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 def test_fmu_error_or_discard_mid_run(kind, label, faulty, tmp_path, fmu_dir):
     sc = _scenario(
         tmp_path / f"{kind}.yaml",
@@ -245,6 +253,7 @@ def test_interrupted_run_leaves_nothing_that_looks_complete(sig, code, tmp_path,
         stderr=subprocess.PIPE,
         text=True,
         env=env,
+        preexec_fn=_as_from_a_shell,
     )
     try:
         deadline = time.monotonic() + 60

@@ -77,6 +77,14 @@ def stable(path) -> list[dict]:
 # sampling
 
 
+def _as_from_a_shell():
+    """The CLI as a shell starts it: SIGINT and SIGTERM delivered and not ignored. The
+    pytest process may hand its children an ignored or blocked SIGINT (seen in the whole
+    suite after the diagnose tests; not root-caused), which survives exec."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
+
+
 def test_grid_plan_is_a_deterministic_product(base):
     p = write_sweep(
         base,
@@ -298,6 +306,7 @@ axes:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_as_from_a_shell,
     )
     log = out_dir / "runs.jsonl"
     t0 = time.time()

@@ -345,17 +345,31 @@ def test_pytest_collects_scenario_files_and_folders(fmu_dir, tmp_path, pytester,
     assert r.ret == pytest.ExitCode.NO_TESTS_COLLECTED
 
 
+_CHILD_CHECKS = """
+import os
+from eha_cosim.runner.core import _in_child
+
+me = os.getpid()
+# forked whatever the machine's load (a busy machine draws here: the same result)
+assert _in_child(lambda: [os.getpid() != me, 2], only_if_free=False)() == [True, 2]
+assert _in_child(lambda: ["position.png", 2])() == ["position.png", 2]
+
+
+def only_here():
+    if os.getpid() != me:
+        raise RuntimeError("the child fails")
+    return ["drawn here"]
+
+
+assert _in_child(only_here, only_if_free=False)() == ["drawn here"]
+print("ok")
+"""
+
+
 def test_plots_drawn_in_a_child_fall_back_to_this_process():
-    from eha_cosim.runner.core import _in_child
-
-    me = os.getpid()
-    # forked whatever the machine's load (a busy machine draws here: the same result)
-    assert _in_child(lambda: [os.getpid() != me, 2], only_if_free=False)() == [True, 2]
-    assert _in_child(lambda: ["position.png", 2])() == ["position.png", 2]
-
-    def only_here():
-        if os.getpid() != me:
-            raise RuntimeError("the child fails")
-        return ["drawn here"]
-
-    assert _in_child(only_here, only_if_free=False)() == ["drawn here"]
+    # in a fresh interpreter: a process with other threads never forks (by design), and
+    # pytest's process may hold threads that earlier tests' libraries left behind
+    r = subprocess.run(
+        [sys.executable, "-c", _CHILD_CHECKS], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr
