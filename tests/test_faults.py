@@ -131,7 +131,6 @@ def _check_incomplete(out: Path, proc, *, status, fmu, variable, t_fault, words=
     return s
 
 
-@pytest.mark.parametrize("kind,label", [("error", "error"), ("discard", "discard")])
 def _as_from_a_shell():
     """The CLI as a shell starts it: SIGINT and SIGTERM delivered and not ignored. The
     pytest process may hand its children an ignored or blocked SIGINT (seen in the whole
@@ -140,6 +139,7 @@ def _as_from_a_shell():
     signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT, signal.SIGTERM})
 
 
+@pytest.mark.parametrize("kind,label", [("error", "error"), ("discard", "discard")])
 def test_fmu_error_or_discard_mid_run(kind, label, faulty, tmp_path, fmu_dir):
     sc = _scenario(
         tmp_path / f"{kind}.yaml",
