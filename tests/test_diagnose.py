@@ -76,6 +76,18 @@ def test_synth_hides_the_effect(tmp):
     assert np.allclose(np.diff(t), 1e-3)
 
 
+def test_synth_records_the_accumulator_outlet_with_its_transmitter_noise():
+    """Requirement (thesis §3.5): the bench's fifth pressure transmitter, 0-10 bar at the
+    accumulator outlet, 0.5 % FS; synth writes it as p_acc[bar] with 0.05 bar rms white
+    noise (the chamber transmitters: 1.25 bar, 0.5 % of 0-250 bar).  Over 600 samples
+    the rms estimate is within 10 % of its value (its standard error is 3 %)."""
+    noisy = synthesize(LOAD, None, seed=4)
+    clean = synthesize(LOAD, None, noise="none")
+    rms = float(np.std(noisy.signals["p_acc"] - clean.signals["p_acc"]))
+    assert rms == pytest.approx(0.05e5, rel=0.1)
+    assert float(np.std(noisy.signals["p_a"] - clean.signals["p_a"])) > 10 * rms
+
+
 def test_measured_input_errors(tmp):
     bad = tmp / "no_ref.csv"
     bad.write_text("time[s],x[mm]\n0,0\n0.001,0\n")
@@ -123,6 +135,8 @@ def test_entrained_air_named(tmp):
     )
     _summary(f"entrained_air {vals}", rep)
     assert rep["missing_effect"] == "entrained_air"
+    # the accumulator outlet, when recorded, is a compared channel with its own floor
+    assert "p_acc" in rep["noise_floor"] and "p_acc" in rep["gap_before"]
     assert gap_halved(rep["gap_before"], rep["gap_after"])
     fitted = rep["candidates"][0]["fitted"]["Hydraulics.entrained_air_fraction"]
     assert (

@@ -4,7 +4,8 @@ the measurement itself (so that noise is not called an effect).
 Thesis (§3.5, §3.6; digest): LVDT noise about 3 µm with a 73 Hz peak, bandwidth 100 Hz;
 pressure sensors 0-250 bar, 0.5 % FS; sampling 1 kHz.  Chosen here: LVDT 2.2 µm rms
 broadband + a 73 Hz tone of 2.9 µm amplitude with a random phase (3.0 µm rms in all);
-pressures 1.25 bar (0.5 % of 250 bar) rms Gaussian; motor speed (the drive's reading, not
+chamber pressures 1.25 bar (0.5 % of the 0-250 bar range) rms Gaussian, the accumulator
+outlet's 0.05 bar (0.5 % of its 0-10 bar range); motor speed (the drive's reading, not
 given in the thesis) 2 rpm rms.
 """
 
@@ -18,12 +19,12 @@ THESIS_NOISE = {
     "x": {"white": 2.2e-6, "tone_amp": 2.9e-6, "tone_hz": 73.0},
     "p_a": {"white": 1.25e5},
     "p_b": {"white": 1.25e5},
-    "p_acc": {"white": 1.25e5},
+    "p_acc": {"white": 0.05e5},
     "w": {"white": 2 * np.pi / 60 * 2.0},
 }
 
 #: floors below which a channel's noise estimate is not trusted (resolution)
-MIN_FLOOR = {"x": 0.5e-6, "w": 0.05, "p_a": 2e3, "p_b": 2e3, "v": 1e-5}
+MIN_FLOOR = {"x": 0.5e-6, "w": 0.05, "p_a": 2e3, "p_b": 2e3, "p_acc": 100.0, "v": 1e-5}
 
 
 def add_thesis_noise(t, signals: dict, rng) -> dict:

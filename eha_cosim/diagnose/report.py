@@ -17,6 +17,7 @@ _DISP = {
     "w": (60 / (2 * np.pi), "rpm"),
     "p_a": (1e-5, "bar"),
     "p_b": (1e-5, "bar"),
+    "p_acc": (1e-5, "bar"),
     "p_load": (1e-5, "bar"),
 }
 

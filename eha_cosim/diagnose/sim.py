@@ -12,9 +12,10 @@ from ..scenario import Table
 
 __all__ = ["CHANNELS", "Simulator", "load_measured", "scenario_inputs_from"]
 
-#: compared channels: position (LVDT), motor speed, chamber pressures; the load pressure
-#: p_a - p_b is derived for the regime analysis
-CHANNELS = ("x", "w", "p_a", "p_b")
+#: compared channels: position (LVDT), motor speed, chamber pressures, and the inner
+#: circuit's pressure at the accumulator outlet (the rig's fifth, 0-10 bar transmitter)
+#: where it is measured; the load pressure p_a - p_b is derived for the regime analysis
+CHANNELS = ("x", "w", "p_a", "p_b", "p_acc")
 SIM_VARIABLE = {
     "x": "LoadBench.x_lvdt",
     "w": "Servomotor.w",
@@ -136,7 +137,7 @@ class Simulator:
         if not out.complete or res.time.size < 2:
             return None
         sim = {}
-        for ch in list(self.channels) + ["v", "p_acc"]:
+        for ch in dict.fromkeys([*self.channels, "v", "p_acc"]):
             var = SIM_VARIABLE[ch]
             if var in res.signals:
                 y = np.interp(self.t, res.time, res.signals[var])

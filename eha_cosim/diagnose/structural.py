@@ -78,6 +78,15 @@ _EQUATIONS: dict[str, tuple[str, ...]] = {
     "sensor_w": ("w", "z:w"),
     "sensor_pa": ("p_a", "z:p_a"),
     "sensor_pb": ("p_b", "z:p_b"),
+    "sensor_pacc": ("p_acc", "z:p_acc"),
+}
+#: the channel each sensor equation measures
+_SENSED = {
+    "sensor_x": "x",
+    "sensor_w": "w",
+    "sensor_pa": "p_a",
+    "sensor_pb": "p_b",
+    "sensor_pacc": "p_acc",
 }
 #: derivative -> state (differential constraints)
 _DIFF = {
@@ -97,11 +106,7 @@ def _model(channels, faults):
     eqs = {
         k: v
         for k, v in _EQUATIONS.items()
-        if not (
-            k.startswith("sensor_")
-            and {"sensor_x": "x", "sensor_w": "w", "sensor_pa": "p_a", "sensor_pb": "p_b"}[k]
-            not in channels
-        )
+        if not (k.startswith("sensor_") and _SENSED[k] not in channels)
     }
     rows = []  # (unknowns, faults, knowns)
     thetas = {}

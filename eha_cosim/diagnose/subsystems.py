@@ -40,6 +40,7 @@ class Subsystem:
     injected: tuple[tuple[str, str], ...]  # (FMU input, measured channel) at the cut
     compared: tuple[str, ...]  # measured channels the fit compares
     borrowed: tuple[str, ...] = ()  # parameters of a host not run (used at the cut)
+    also_compared: tuple[str, ...] = ()  # ... and these where they are measured
 
     def owns(self, var: str) -> bool:
         """Whether parameter ``var`` ("FMU.name") acts in this subsystem."""
@@ -72,6 +73,7 @@ _LOAD = Subsystem(
     ),
     (("Hydraulics.w", "w"),),
     ("x", "p_a", "p_b"),
+    also_compared=("p_acc",),
 )
 #: the halves of each EHA system
 SUBSYSTEMS = {"closed_loop": (_DRIVE_CLOSED, _LOAD), "open_loop": (_DRIVE_OPEN, _LOAD)}
@@ -103,7 +105,7 @@ class SubsystemSimulator(Simulator):
     def __init__(self, scenario, measured, sub: Subsystem, base_fmus=None):
         super().__init__(scenario, measured, base_fmus)
         self.sub = sub
-        self.channels = [c for c in sub.compared if c in measured.signals]
+        self.channels = [c for c in sub.compared + sub.also_compared if c in measured.signals]
         full = self.scenario
         try:
             fmus = {h: base_fmus.get(h) if base_fmus else None for h in sub.hosts}

@@ -19,8 +19,9 @@ from .catalogue import effect as get_effect
 
 __all__ = ["parse_effect_spec", "synthesize", "write_measured"]
 
-#: written channels (what the bench records): inputs, LVDT, motor speed, pressures
-WRITE_CHANNELS = ("x_ref", "u_cmd", "T_ext", "x", "w", "p_a", "p_b")
+#: written channels (what the bench records): inputs, LVDT, motor speed, the chamber
+#: pressures and the accumulator outlet's
+WRITE_CHANNELS = ("x_ref", "u_cmd", "T_ext", "x", "w", "p_a", "p_b", "p_acc")
 
 
 def parse_effect_spec(text: str) -> tuple[str, dict[str, float]]:
