@@ -9,6 +9,7 @@ effects — the ``use_<id>`` switch that needs an extended model and a rebuild.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 __all__ = [
@@ -77,6 +78,41 @@ class Effect:
     synth_range: dict = field(default_factory=dict)  # blind tests: uniform ranges
     magnitude: str | None = None  # the parameter ID=MAG sets
     needs_load_mass: bool = False
+    # where an uncertain parameter acts alike: (effect values, calibration values, the
+    # operating point) -> the calibration values that reproduce the effect as nearly as
+    # the parameters can (the recalibration without the effect starts there)
+    absorbed: Callable[[dict, dict, dict], dict] | None = None
+
+
+#: Hydraulics.mo's defaults of the entrained-air law: reference pressure [Pa] (the
+#: fraction is given at atmospheric pressure) and the polytropic exponent [1]
+P_ATM = 101325.0
+AIR_KAPPA = 1.4
+
+
+def _delay_into_tau_mech(effect: dict, cal: dict, operating: dict) -> dict:
+    """Servomotor.mo: delay(delay(w_cmd, drive_delay_tau), tau_mech) is one transport
+    delay of tau_mech + drive_delay_tau [s]: exactly a longer mechanical delay."""
+    tau = cal["Servomotor.tau_mech"] + effect["Servomotor.drive_delay_tau"]
+    return {"Servomotor.tau_mech": tau}
+
+
+def _air_into_beta(effect: dict, cal: dict, operating: dict) -> dict:
+    """Hydraulics.mo (Eq. 3.5/3.6 with the effect): 1/beta_eff = 1/beta + eps
+    (p_ref/p)^(1/kappa)/(kappa p) [1/Pa], taken at the loaded chamber's typical absolute
+    pressure ``operating["p_abs"]`` [Pa]; the effect's pressure dependence is what no
+    constant beta reproduces."""
+    p = max(float(operating.get("p_abs", P_ATM)), 1e4)
+    eps = effect["Hydraulics.entrained_air_fraction"]
+    inv = 1.0 / cal["Hydraulics.beta"] + eps * (P_ATM / p) ** (1 / AIR_KAPPA) / (AIR_KAPPA * p)
+    return {"Hydraulics.beta": 1.0 / inv}
+
+
+def _limit_into_i_max(effect: dict, cal: dict, operating: dict) -> dict:
+    """Servomotor.mo: I_lim = I_max torque_limit_fraction [A]: a lower current limit."""
+    return {
+        "Servomotor.I_max": cal["Servomotor.I_max"] * effect["Servomotor.torque_limit_fraction"]
+    }
 
 
 def _p(*a, **k):
@@ -124,6 +160,7 @@ EFFECTS: dict[str, Effect] = {
             synth_default={"entrained_air_fraction": 0.02},
             synth_range={"entrained_air_fraction": (0.01, 0.03)},
             magnitude="entrained_air_fraction",
+            absorbed=_air_into_beta,
         ),
         Effect(
             "pump_low_speed_leakage",
@@ -164,6 +201,7 @@ EFFECTS: dict[str, Effect] = {
             synth_default={"drive_delay_tau": 4e-3},
             synth_range={"drive_delay_tau": (3e-3, 8e-3)},
             magnitude="drive_delay_tau",
+            absorbed=_delay_into_tau_mech,
         ),
         Effect(
             "structural_compliance",
@@ -208,6 +246,7 @@ EFFECTS: dict[str, Effect] = {
             synth_default={"torque_limit_fraction": 0.3},
             synth_range={"torque_limit_fraction": (0.2, 0.4)},
             magnitude="torque_limit_fraction",
+            absorbed=_limit_into_i_max,
         ),
         Effect(
             "accumulator_dynamics",

@@ -12,7 +12,7 @@ import math
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -78,6 +78,8 @@ class Settings:
     delta_bic: float = -10.0  # joint fit vs calibration alone: at least this lower BIC
     min_closed: float = 0.7  # ... closing at least this share of the excess gap
     min_closed_channel: float = 0.5  # ... and this share on every channel with a gap
+    # ... that the effect moves: at least this share of its signature's energy there
+    acts_on_share: float = 0.05
     survival: float = 0.9973  # the effect's distance from "off" after recalibration (chi²)
     collinear: float = 0.95  # |cos| of recalibrated signatures above this: not isolable
     model_dir: Path | None = None
@@ -683,6 +685,7 @@ def diagnose(
             fits = pool.map(jobs)
             pool.runs += sum(f["evals"] for f in fits)
             ctx = _ctx_of(pool, cs, cal_params, u_prior, w_prior, data, floor_energy, cat, st)
+            ctx.acts_on = _signature_energy(signatures, channels, sizes)
             log("recalibrating jointly with each candidate ...")
             ranked = _joint_all(ctx, fits, st.joint_rounds)
             if st.joint_top and st.joint_iterations:
@@ -731,6 +734,17 @@ def diagnose(
                     pfits = pool.map(pjobs)
                     pool.runs += sum(f["evals"] for f in pfits)
                     pairs = _joint_all(ctx, pfits, st.joint_rounds)
+                    if st.global_top and pairs:
+                        # the best pair from many starts too: the singles' magnitudes,
+                        # fitted one at a time, are a poor start for two at once
+                        lead = min(pairs, key=lambda c: c["bic"])
+                        pf = {f["key"]: f for f in pfits}[lead["key"]]
+                        log(f"multi-start joint fit of the pair {lead['key']} ...")
+                        new, _ = _global_joint(
+                            ctx, pf, lead, st, data, scenario, log, _effect_values(lead)
+                        )
+                        if new["rss"] < lead["rss"]:
+                            pairs[pairs.index(lead)] = new
                     best_single = min((c["bic"] for c in ranked), default=cs.bic)
                     for p in pairs:
                         p["named"] = bool(p["named"] and p["bic"] < best_single + st.delta_bic)
@@ -768,6 +782,12 @@ def diagnose(
             f"; joint fit with recalibration closes {chosen['closed']:.0%} of the "
             f"excess gap, ΔBIC {chosen['delta_bic']:.0f} against calibration alone" + bound_text
         )
+        if chosen["gap_not_acted_on"]:
+            # the rest: a gap on channels the effect does not move (another cause)
+            per = _per_channel(chosen["r"], channels, sizes)
+            verdict += "; a gap remains where it does not act: " + ", ".join(
+                f"{c} (rss/N {per[c]:.3g})" for c in chosen["gap_not_acted_on"]
+            )
     elif kind == "nothing_missing":
         missing = None
         verdict = (
@@ -848,6 +868,9 @@ def diagnose(
         "alternatives": [a["key"] for a in alternatives],
         "missing_effects": chosen["effects"] if chosen else [],
         "gap_channels": cs.gap_channels,
+        # with a named effect: the gap channels it does not act on, left above the gap
+        # threshold (a further cause, unexplained)
+        "gap_remaining_channels": chosen["gap_not_acted_on"] if chosen else [],
         "noise_floor": data.floors,
         "model_floor": model_floor,
         "samples": N,
@@ -1001,13 +1024,17 @@ def _default_signatures(pool, cs, effects, cat) -> dict:
 
 
 def _penalised(res, u_prior, w_prior) -> float:
+    return _penalised_r(res.r, res.u, u_prior, w_prior)
+
+
+def _penalised_r(r, u, u_prior, w_prior) -> float:
     from .calibrate import penalised_cost
 
-    return penalised_cost(res.r, res.u, u_prior, w_prior)
+    return penalised_cost(r, u, u_prior, w_prior) if r is not None else math.inf
 
 
 def _recheck(c) -> dict:
-    return {"recheck_rss": c["recheck_rss"]} if "recheck_rss" in c else {}
+    return {k: c[k] for k in ("recheck_rss", "recheck_start") if k in c}
 
 
 def _decoupled_screen(pool, data, scenario, cal_params, effects, cat, st, n_eff):
@@ -1095,6 +1122,26 @@ class _Ctx:
     calibrated: dict
     cat: dict
     st: Settings
+    # {effect: {channel: energy of its default-magnitude signature}} (_signature_energy)
+    acts_on: dict = field(default_factory=dict)
+
+
+def _signature_energy(signatures, channels, sizes) -> dict:
+    """Each effect's default-magnitude signature (residual change), its energy by channel."""
+    return {
+        e: {c: float(np.sum(x**2)) for c, x in zip(channels, _split(r, sizes))}
+        for e, r in signatures.items()
+    }
+
+
+def _acts_on(energy, effects) -> dict:
+    """The share of each channel in the signature energy of ``effects`` together."""
+    tot: dict = {}
+    for e in effects:
+        for c, x in energy.get(e, {}).items():
+            tot[c] = tot.get(c, 0.0) + x
+    s = sum(tot.values())
+    return {c: (x / s if s > 0 else 0.0) for c, x in tot.items()}
 
 
 def _ctx_of(pool, cs, cal_params, u_prior, w_prior, data, floor_energy, cat, st) -> _Ctx:
@@ -1304,9 +1351,11 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
             f"recalibrated without {key} from its joint point: a better "
             f"calibration, rss/N {cs.rss / data.N:.3g}; candidates judged against it"
         )
+        acts_on = ctx.acts_on
         ctx = _ctx_of(
             ctx.pool, cs, ctx.cal_params, u_prior, w_prior, data, ctx.floor_energy, ctx.cat, st
         )
+        ctx.acts_on = acts_on
         ranked = [_score(ctx, *c["state"]) | _recheck(c) for c in ranked]
         refit = (key, off, cs, ctx)
     ranked.sort(key=lambda c: c["bic"])
@@ -1343,7 +1392,8 @@ def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
             st,
             log,
             fmus=f["fmus"],
-            only=ps[0][0],
+            # the half that hosts the effect(s); both halves for a pair across the cut
+            only=ps[0][0] if len({EFFECTS[e].host for e in f["effects"]}) == 1 else None,
         )
         if u_dec is not None:
             dec.append(u_dec)
@@ -1371,11 +1421,45 @@ def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
         "H": J.T @ J + np.diag(w**2),
     }
     new = _score(ctx, f2, ps, best)
-    off = _lm(
-        ctx.pool.runner(ctx.cal_params), res.u[k:], ctx.u_prior, ctx.w_prior, st.recheck_iterations
-    )
+    run_cal = ctx.pool.runner(ctx.cal_params)
+    starts = [res.u[k:]]
+    folded = _absorbed_start(ctx, f["effects"], new["effect_values"], res.u[k:], data)
+    if folded is not None:
+        starts.append(folded)
+    # the better of: the effect switched off, and (where an uncertain parameter acts
+    # alike) the effect folded into that parameter
+    outs = run_cal(starts)
+    costs = [_penalised_r(o[0], u, ctx.u_prior, ctx.w_prior) for o, u in zip(outs, starts)]
+    i = int(np.argmin(costs))
+    off = _lm(run_cal, starts[i], ctx.u_prior, ctx.w_prior, st.recheck_iterations, start=outs[i])
+    off.runs += len(starts)
     new["recheck_rss"] = off.cost
+    new["recheck_start"] = "folded into the uncertain set" if i == 1 else "effect switched off"
     return new, off
+
+
+def _operating_point(data) -> dict:
+    """The measurement's typical absolute pressure of the loaded chamber [Pa] (the
+    median over time of max(p_a, p_b) + 1 atm), for folding an effect into a parameter."""
+    from .catalogue import P_ATM
+
+    if "p_a" in data.meas and "p_b" in data.meas:
+        return {"p_abs": float(np.median(np.maximum(data.meas["p_a"], data.meas["p_b"]))) + P_ATM}
+    return {}
+
+
+def _absorbed_start(ctx, effects, effect_values, u_cal, data):
+    """The calibration (in u) with ``effects`` folded into the uncertain parameters that
+    act alike (catalogue ``Effect.absorbed``), or None when none does."""
+    cal = {v: p.from_u(x) for (v, p), x in zip(ctx.cal_params, u_cal)}
+    folded = dict(cal)
+    for eid in effects:
+        fold = EFFECTS[eid].absorbed
+        if fold is not None:
+            folded.update(fold(effect_values, folded, _operating_point(data)))
+    if folded == cal:
+        return None
+    return np.array([p.to_u(folded[v]) for v, p in ctx.cal_params])
 
 
 def _bounded_step(A, r, w, prior_offset, ue, uc):
@@ -1448,14 +1532,20 @@ def _score(ctx, f, ps, best):
     }
     significant = bool(d < st.delta_bic)
     per_after_n = _per_channel(best["r"], ctx.channels, ctx.sizes)
-    # every channel with a gap: closed by half, or left within twice the gap threshold
+    # where the effect acts on this experiment (its default-magnitude signature): a gap
+    # on a channel it does not move is not its to close; it remains, and is reported
+    acts_on = _acts_on(ctx.acts_on, f["effects"])
+    foreign = {c for c in closed_ch if acts_on.get(c, 1.0) < st.acts_on_share}
+    # every channel with a gap that it moves: closed by half, or left within twice the
+    # gap threshold
     explains = bool(
         closed >= st.min_closed
         and all(
-            x >= st.min_closed_channel or per_after_n[c] <= 2 * st.gap_ratio
+            x >= st.min_closed_channel or per_after_n[c] <= 2 * st.gap_ratio or c in foreign
             for c, x in closed_ch.items()
         )
     )
+    remaining = [c for c in ctx.gap_channels if c in foreign and per_after_n[c] > st.gap_ratio]
     return {
         "key": f["key"],
         "effects": f["effects"],
@@ -1473,6 +1563,8 @@ def _score(ctx, f, ps, best):
         "bic": b,
         "closed": closed,
         "closed_by_channel": closed_ch,
+        "signature_share_by_channel": acts_on,
+        "gap_not_acted_on": remaining,
         "survival_chi2": stat,
         "survives_recalibration": survives,
         "significant": significant,
@@ -1513,6 +1605,9 @@ def _public(c):
         "delta_bic": c["delta_bic"],
         "closed_share_of_gap": c["closed"],
         "closed_by_channel": c["closed_by_channel"],
+        "signature_share_by_channel": c["signature_share_by_channel"],
+        # gap channels the effect does not move, still above the gap threshold after it
+        "gap_not_acted_on": c["gap_not_acted_on"],
         "significant": c["significant"],
         "survives_recalibration": c["survives_recalibration"],
         "survival_chi2": c["survival_chi2"],
@@ -1524,6 +1619,9 @@ def _public(c):
         "rss_per_sample_without_effect": (
             c["recheck_rss"] / max(c["n"], 1) if "recheck_rss" in c else None
         ),
+        # where the recalibration without the effect started: switched off, or folded
+        # into the uncertain parameters that act alike
+        "recalibration_without_effect_start": c.get("recheck_start"),
         "fitted": fitted,
         "recalibrated": c["recalibrated"],
         "evidence": c["evidence"],
