@@ -75,6 +75,8 @@ def main():
                         "outcome": outcome,
                         "named": rep["missing_effect"],
                         "verdict_kind": rep["verdict_kind"],
+                        "verdict": rep["verdict"],
+                        "gap_remaining_channels": rep["gap_remaining_channels"],
                         "wall_s": wall,
                         "rss_cal": rep["rss_per_sample_by_channel"]["calibrated"],
                         "on_bound": rep["calibration"]["on_bound"],
