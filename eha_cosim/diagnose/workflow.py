@@ -78,8 +78,14 @@ class Settings:
     delta_bic: float = -10.0  # joint fit vs calibration alone: at least this lower BIC
     min_closed: float = 0.7  # ... closing at least this share of the excess gap
     min_closed_channel: float = 0.5  # ... and this share on every channel with a gap
-    # ... that the effect moves: at least this share of its signature's energy there
+    # a gap channel taking less than this share of the effect's signature energy is one
+    # it does not move: reported as a gap remaining beside a named effect
     acts_on_share: float = 0.05
+    # ... and, when True, exempt from the per-channel closure.  Off: on the blind
+    # matrix's seed 0 the exemption named drive_delay for a hidden torque limit and the
+    # leak alone for the air + leak pair; in floor-normalised units x dominates every
+    # signature's energy, so the pressures count as "not moved" by nearly every effect
+    exempt_not_acted_on: bool = False
     survival: float = 0.9973  # the effect's distance from "off" after recalibration (chi²)
     collinear: float = 0.95  # |cos| of recalibrated signatures above this: not isolable
     model_dir: Path | None = None
@@ -1533,15 +1539,15 @@ def _score(ctx, f, ps, best):
     significant = bool(d < st.delta_bic)
     per_after_n = _per_channel(best["r"], ctx.channels, ctx.sizes)
     # where the effect acts on this experiment (its default-magnitude signature): a gap
-    # on a channel it does not move is not its to close; it remains, and is reported
+    # on a channel it does not move remains beside it, and is reported
     acts_on = _acts_on(ctx.acts_on, f["effects"])
     foreign = {c for c in closed_ch if acts_on.get(c, 1.0) < st.acts_on_share}
-    # every channel with a gap that it moves: closed by half, or left within twice the
-    # gap threshold
+    exempt = foreign if st.exempt_not_acted_on else set()
+    # every channel with a gap: closed by half, or left within twice the gap threshold
     explains = bool(
         closed >= st.min_closed
         and all(
-            x >= st.min_closed_channel or per_after_n[c] <= 2 * st.gap_ratio or c in foreign
+            x >= st.min_closed_channel or per_after_n[c] <= 2 * st.gap_ratio or c in exempt
             for c, x in closed_ch.items()
         )
     )
