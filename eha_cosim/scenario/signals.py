@@ -53,6 +53,15 @@ _TIME = "s"
 _FREQ = "Hz"
 
 
+def _libm_expm1(x):
+    """expm1 [1] of the C library, element by element: numpy's own vectorised expm1
+    (AVX-512 builds) differs from it in the last bit for ~10 % of arguments, and the
+    exported FMU's sources (exchange/c/sources_fmu.c) compute with the C library's."""
+    if np.ndim(x) == 0:
+        return math.expm1(float(x))
+    return np.frompyfunc(math.expm1, 1, 1)(x).astype(float)
+
+
 def _wrap(t, values):
     if np.ndim(values) == 0:
         return float(values)
@@ -260,7 +269,7 @@ class Chirp(Signal):
             if abs(lk) < 1e-12:
                 ph = 2 * np.pi * self.f0 * tau
             else:
-                ph = 2 * np.pi * self.f0 * T * np.expm1(lk * tau / T) / lk
+                ph = 2 * np.pi * self.f0 * T * _libm_expm1(lk * tau / T) / lk
         return _wrap(t, ph)
 
     def _eval(self, t):
