@@ -685,10 +685,11 @@ def test_container_fmu_carries_the_scenario_inputs(tmp_path, fmu_dir):
 def test_container_fmu_inputs_overridden(tmp_path, scenario, version):
     """use_external_inputs = true: the inputs follow the values given to them, one fixed
     step later (they pass through the sources component like any connection of the
-    Jacobi container); = false (default): values given are ignored."""
+    Jacobi container); use_external.<input> = true: that input alone does, the others
+    keep the scenario's signals; both false (default): values given are ignored."""
     import fmpy
 
-    from eha_cosim.exchange.container import USE_EXTERNAL, export_container_fmu
+    from eha_cosim.exchange.container import USE_EXTERNAL, USE_EXTERNAL_ONE, export_container_fmu
     from eha_cosim.master import CoSimulation, Jacobi
     from eha_cosim.runner import build_system
 
@@ -696,38 +697,50 @@ def test_container_fmu_inputs_overridden(tmp_path, scenario, version):
     sc = _short(scenario, stop)
     fmu = export_container_fmu(sc, tmp_path / "C.fmu", fmi_version=version)
     grid = np.arange(round(stop / h) + 1) * h
-    given = np.zeros(grid.size, dtype=[("time", float), ("Controller.x_ref", float)])
-    given["time"], given["Controller.x_ref"] = grid, np.where(grid >= 0.01, 2e-3, -10e-3)
+    names = ("Controller.x_ref", "LoadBench.T_ext")
+    given = np.zeros(grid.size, dtype=[("time", float)] + [(k, float) for k in names])
+    given["time"] = grid
+    given["Controller.x_ref"] = np.where(grid >= 0.01, 2e-3, -10e-3)
+    given["LoadBench.T_ext"] = np.where(grid >= 0.02, 60.0, 0.0)  # [N.m]; scenario: 0
 
-    def run(use_external):
+    def run(start_values):
         r = fmpy.simulate_fmu(
             str(fmu),
             stop_time=stop,
             output_interval=h,
             input=given,
-            start_values={USE_EXTERNAL: use_external},
+            start_values=start_values,
             output=["LoadBench.x"],
         )
         return r["LoadBench.x"]
 
-    inputs = dict(sc.inputs)
-    # the value given at t_(k-1) drives the step [t_k, t_k+1]; at t0 the one given there
-    inputs["Controller.x_ref"] = lambda t: -10e-3 if round(t / h) - 1 < 100 else 2e-3
-    ref = CoSimulation(
-        build_system(sc),
-        Jacobi(),
-        step=h,
-        stop_time=stop,
-        parameters=sc.parameters,
-        inputs=inputs,
-        record=["LoadBench.x"],
-    ).run()
+    def lagged(k):
+        # the value given at t_(k-1) drives the step [t_k, t_k+1]; at t0 the one given there
+        return lambda t: float(given[k][max(round(t / h) - 1, 0)])
+
+    def master(overridden):
+        inputs = {**sc.inputs, **{k: lagged(k) for k in overridden}}
+        return CoSimulation(
+            build_system(sc),
+            Jacobi(),
+            step=h,
+            stop_time=stop,
+            parameters=sc.parameters,
+            inputs=inputs,
+            record=["LoadBench.x"],
+        ).run()
+
     internal = _jacobi_master(sc, record=["LoadBench.x"], t=stop)
-    ext, ignored = run(True), run(False)
-    assert _rel(ref.data["LoadBench.x"], ext, "x") < 1e-11
+    every = run({USE_EXTERNAL: True})
+    x_ref_only = run({f"{USE_EXTERNAL_ONE}Controller.x_ref": True})
+    ignored = run({USE_EXTERNAL: False})
+    assert _rel(master(names).data["LoadBench.x"], every, "x") < 1e-11
+    assert _rel(master(["Controller.x_ref"]).data["LoadBench.x"], x_ref_only, "x") < 1e-11
     assert _rel(internal.data["LoadBench.x"], ignored, "x") < 1e-11
-    # the two differ (the scenario's step comes at 50 ms, after the end of this run)
-    assert np.max(np.abs(ext - ignored)) > 1e-3
+    # they differ: the scenario's step comes at 50 ms, after the end of this run; the
+    # given load torque pushes the piston where it is given
+    assert np.max(np.abs(every - ignored)) > 1e-3
+    assert np.max(np.abs(every - x_ref_only)) > 1e-4  # measured 4.5e-4 m
 
 
 def test_container_fmu_unsupported_signal_is_named(tmp_path, scenario):

@@ -49,7 +49,8 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
         f"{out}: container FMU (FMI 2.0 co-simulation, fmpy container_fmu), components coupled "
         f"every fixed step (Jacobi); communication steps must be multiples of it; the "
         f"scenario's input signals are inside (parameter use_external_inputs = true: the "
-        f"values given to the inputs drive them instead)"
+        f"values given to the inputs drive them instead; use_external.<input> = true: that "
+        f"input alone)"
     )
     return 0
 

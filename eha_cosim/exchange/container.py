@@ -30,7 +30,9 @@ The scenario's input signals are inside too: one more component, ``InputSources`
 to the driven inputs like any other connection. The container's input ``Controller.x_ref``
 is mapped to that component's ``external.Controller.x_ref``, and the Boolean parameter
 ``use_external_inputs`` (default false) selects what the component passes on: the
-scenario's signal, or the value given to the container's input. Given values therefore
+scenario's signal, or the value given to the container's input; ``use_external.<input>``
+(e.g. ``use_external.LoadBench.T_ext``) does so for that input alone, the others keeping
+the scenario's signals. Given values therefore
 reach the FMU they drive one fixed step later (after the next exchange), like every
 coupled value in this Jacobi container; with ``use_external_inputs`` false they are
 ignored.
@@ -44,7 +46,7 @@ import uuid
 from pathlib import Path
 
 from ..errors import InputError
-from .sources import SourceSpec, build_sources_fmu
+from .sources import USE_EXTERNAL_ONE, SourceSpec, build_sources_fmu
 
 __all__ = [
     "export_container_fmu",
@@ -52,6 +54,7 @@ __all__ = [
     "CONTAINER_DEFAULT_OUTPUTS",
     "SOURCES_COMPONENT",
     "USE_EXTERNAL",
+    "USE_EXTERNAL_ONE",
 ]
 
 #: the container's component that carries the scenario's input signals
@@ -242,11 +245,11 @@ def export_container_fmu(
                 "input",
                 start=float(sig(sc.start_time)),
                 description=f"{var[f][v].description or k}; the scenario's {sig!r} (SI) drives "
-                f"it unless {USE_EXTERNAL} is true, then the value given here does, one fixed "
-                "step later",
+                f"it unless {USE_EXTERNAL} or {USE_EXTERNAL_ONE}{k} is true, then the value given "
+                "here does, one fixed step later",
             )
-            # a value set goes to the source only, which passes it on when
-            # use_external_inputs is true: through the connection, one fixed step later
+            # a value set goes to the source only, which passes it on when one of the
+            # use_external switches is true: through the connection, one fixed step later
             mappings[mv] = [(src_comp, var[SOURCES_COMPONENT][f"external.{k}"])]
         for k, val in sc.parameters.items():
             f, v, mv = sysd.check_name(k, "parameter")
@@ -266,6 +269,20 @@ def export_container_fmu(
             mv.start = "false"
             mvs.append(mv)
             mappings[mv] = [(src_comp, var[SOURCES_COMPONENT][USE_EXTERNAL])]
+            for k in sc.inputs:
+                one = f"{USE_EXTERNAL_ONE}{k}"
+                mv = ModelVariable(
+                    name=one,
+                    type="Boolean",
+                    causality="parameter",
+                    variability="fixed",
+                    description=f"true: the value given to {k} drives it (one fixed step later), "
+                    f"whatever {USE_EXTERNAL}; false (default): as {USE_EXTERNAL} says",
+                )
+                mv.initial = "exact"
+                mv.start = "false"
+                mvs.append(mv)
+                mappings[mv] = [(src_comp, var[SOURCES_COMPONENT][one])]
         want = (
             list(outputs)
             if outputs is not None

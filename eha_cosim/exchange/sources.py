@@ -31,9 +31,11 @@ from pathlib import Path
 from ..errors import InputError
 from ..scenario.signals import Chirp, Constant, Ramp, Signal, Sine, Square, Step, Table
 
-__all__ = ["SourceSpec", "build_sources_fmu", "SUPPORTED", "MODEL_IDENTIFIER"]
+__all__ = ["SourceSpec", "build_sources_fmu", "SUPPORTED", "MODEL_IDENTIFIER", "USE_EXTERNAL_ONE"]
 
 MODEL_IDENTIFIER = "eha_sources"
+#: prefix of the Boolean parameter that gives one input from outside: use_external.<input>
+USE_EXTERNAL_ONE = "use_external."
 C_FILE = Path(__file__).parent / "c" / "sources_fmu.c"
 _KIND: dict[type[Signal], str] = {
     Constant: "SRC_CONSTANT",
@@ -208,7 +210,8 @@ def _model_description(
             sp.name,
             i,
             "output",
-            f"the scenario's signal {sp.signal!r} (the external input when use_external_inputs)",
+            f"the scenario's signal {sp.signal!r} (the external input when use_external_inputs "
+            f"or {USE_EXTERNAL_ONE}{sp.name})",
             sp.unit,
         )
     for i, sp in enumerate(specs):
@@ -216,7 +219,7 @@ def _model_description(
             f"external.{sp.name}",
             n + i,
             "input",
-            f"the value {sp.name} takes when use_external_inputs is true",
+            f"the value {sp.name} takes when use_external_inputs or {USE_EXTERNAL_ONE}{sp.name} is true",
             sp.unit,
             u_start[i],
         )
@@ -231,6 +234,18 @@ def _model_description(
         initial="exact",
     )
     etree.SubElement(sv, "Boolean", start="false")
+    for i, sp in enumerate(specs):
+        sv = etree.SubElement(
+            mv,
+            "ScalarVariable",
+            name=f"{USE_EXTERNAL_ONE}{sp.name}",
+            valueReference=str(1 + i),
+            description=f"true: {sp.name} is external.{sp.name} whatever use_external_inputs",
+            causality="parameter",
+            variability="fixed",
+            initial="exact",
+        )
+        etree.SubElement(sv, "Boolean", start="false")
     ms = etree.SubElement(root, "ModelStructure")
     if n:
         o = etree.SubElement(ms, "Outputs")

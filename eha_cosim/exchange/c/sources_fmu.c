@@ -7,8 +7,10 @@
  *   Real    0 .. SRC_N-1        outputs, the signals (unit: that of the driven input)
  *   Real    SRC_N .. 2 SRC_N-1  inputs, the external values of the same signals
  *   Boolean 0                   parameter use_external_inputs (fixed, start false)
- * With use_external_inputs false output i is signal i at the current time, else it is
- * external input i (direct feedthrough).
+ *   Boolean 1 .. SRC_N          parameters use_external.<input i-1> (fixed, start false)
+ * Output i is external input i (direct feedthrough) when use_external_inputs or its own
+ * use_external.<input> is true, else signal i at the current time: one input can be
+ * given from outside while the others keep the scenario's signals.
  *
  * Time: the signals are evaluated on the grid t0 + k*SRC_GRID_STEP (t0 from
  * fmi2SetupExperiment), the communication points of eha-cosim's master, so that a step
@@ -129,7 +131,8 @@ typedef struct {
     mode_t_ mode;
     double t0;   /* start time (fmi2SetupExperiment) [s] */
     double time; /* current time, on the grid where it is close to it [s] */
-    fmi2Boolean external;
+    fmi2Boolean external;                       /* every input from outside */
+    fmi2Boolean external_one[SRC_N > 0 ? SRC_N : 1]; /* input i from outside */
     double u[SRC_N > 0 ? SRC_N : 1];
 } inst;
 
@@ -159,7 +162,8 @@ static double on_grid(const inst *c, double t) {
 }
 
 static double output(const inst *c, int i) {
-    return c->external ? c->u[i] : signal_value(&SRC_SIGNALS[i], c->time);
+    return (c->external || c->external_one[i]) ? c->u[i]
+                                                : signal_value(&SRC_SIGNALS[i], c->time);
 }
 
 /* ---- FMI 2.0 common functions ---- */
@@ -206,7 +210,10 @@ fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String guid,
     c->mode = M_INSTANTIATED;
     c->t0 = c->time = 0.0;
     c->external = fmi2False;
-    for (i = 0; i < SRC_N; i++) c->u[i] = SRC_U_START[i];
+    for (i = 0; i < SRC_N; i++) {
+        c->external_one[i] = fmi2False;
+        c->u[i] = SRC_U_START[i];
+    }
     return c;
 }
 
@@ -257,7 +264,10 @@ fmi2Status fmi2Reset(fmi2Component comp) {
     c->mode = M_INSTANTIATED;
     c->t0 = c->time = 0.0;
     c->external = fmi2False;
-    for (i = 0; i < SRC_N; i++) c->u[i] = SRC_U_START[i];
+    for (i = 0; i < SRC_N; i++) {
+        c->external_one[i] = fmi2False;
+        c->u[i] = SRC_U_START[i];
+    }
     return fmi2OK;
 }
 
@@ -305,8 +315,9 @@ fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
     if (!allowed(c, "fmi2GetBoolean", ANY)) return fmi2Error;
     if (n > 0 && (vr == NULL || value == NULL)) VR_ERROR("fmi2GetBoolean", "null argument");
     for (k = 0; k < n; k++) {
-        if (vr[k] != 0) VR_ERROR("fmi2GetBoolean", "unknown value reference");
-        value[k] = c->external;
+        if (vr[k] > (fmi2ValueReference)SRC_N)
+            VR_ERROR("fmi2GetBoolean", "unknown value reference");
+        value[k] = vr[k] == 0 ? c->external : c->external_one[vr[k] - 1];
     }
     return fmi2OK;
 }
@@ -315,12 +326,14 @@ fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], siz
                           const fmi2Boolean value[]) {
     inst *c = (inst *)comp;
     size_t k;
-    /* use_external_inputs is a fixed parameter: before the end of initialization only */
+    /* the use_external switches are fixed parameters: before the end of initialization only */
     if (!allowed(c, "fmi2SetBoolean", IN(M_INSTANTIATED) | IN(M_INIT))) return fmi2Error;
     if (n > 0 && (vr == NULL || value == NULL)) VR_ERROR("fmi2SetBoolean", "null argument");
     for (k = 0; k < n; k++) {
-        if (vr[k] != 0) VR_ERROR("fmi2SetBoolean", "unknown value reference");
-        c->external = value[k] ? fmi2True : fmi2False;
+        if (vr[k] > (fmi2ValueReference)SRC_N)
+            VR_ERROR("fmi2SetBoolean", "unknown value reference");
+        if (vr[k] == 0) c->external = value[k] ? fmi2True : fmi2False;
+        else c->external_one[vr[k] - 1] = value[k] ? fmi2True : fmi2False;
     }
     return fmi2OK;
 }
