@@ -22,13 +22,13 @@ import pytest
 from eha_cosim.errors import InputError
 from eha_cosim.identify.measured import Coordinates, effective_samples, noise_floor
 from eha_cosim.identify.recording import (
-    HeldTable,
     load_mapping,
     parse_columns,
     read_recording,
     resample,
     uniform_grid,
 )
+from eha_cosim.scenario import HeldTable
 
 ROOT = Path(__file__).resolve().parents[1]
 LOAD = ROOT / "scenarios" / "diagnose" / "load110_short.yaml"

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..eha import CHANNELS as EHA_CHANNELS
 from ..errors import InputError
-from ..scenario import Table
+from ..scenario import HeldTable
 
 __all__ = ["CHANNELS", "Simulator", "load_measured", "scenario_inputs_from"]
 
@@ -52,17 +52,6 @@ def load_measured(path, system: str):
     if res.time.size < 20:
         raise InputError(f"only {res.time.size} samples: too few to diagnose", str(path))
     return res
-
-
-class HeldTable(Table):
-    """Zero-order hold of logged command samples (the real-time target writes its
-    commands at 1 kHz and holds them): a step logged at t_k acts from t_k on."""
-
-    kind = "table"
-
-    def _eval(self, t):
-        idx = np.searchsorted(self._t, np.asarray(t, float) + 1e-9, side="right") - 1
-        return self._v[np.clip(idx, 0, self._t.size - 1)]
 
 
 def scenario_inputs_from(scenario, measured):

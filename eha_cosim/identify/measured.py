@@ -33,11 +33,11 @@ import numpy as np
 
 from ..eha.uncertain import UncertainParameter, select, uncertain_parameters
 from ..errors import InputError
+from ..scenario import HeldTable
 from .recording import (
     INPUTS,
     OUTPUTS,
     REQUIRED_INPUT,
-    HeldTable,
     Recording,
     read_recording,
     resample,

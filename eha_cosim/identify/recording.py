@@ -31,7 +31,6 @@ import numpy as np
 from ..eha import CHANNELS
 from ..errors import InputError, suggest
 from ..results.csvio import read_csv
-from ..scenario import Table
 from ..units import describe_dimension, dimension_of, parse_unit
 
 __all__ = [
@@ -41,7 +40,6 @@ __all__ = [
     "parse_columns",
     "load_mapping",
     "read_recording",
-    "HeldTable",
     "resample",
     "uniform_grid",
 ]
@@ -239,17 +237,6 @@ def _factor(ch, col, unit, header_units, path) -> float:
             key=col,
         )
     return factor
-
-
-class HeldTable(Table):
-    """Zero-order hold of recorded command samples: a value logged at t_k acts from t_k
-    until the next sample (what the real-time target does between its samples)."""
-
-    kind = "table"
-
-    def _eval(self, t):
-        idx = np.searchsorted(self._t, np.asarray(t, float) + 1e-12, side="right") - 1
-        return self._v[np.clip(idx, 0, self._t.size - 1)]
 
 
 def uniform_grid(t0: float, t1: float, rate: float) -> np.ndarray:

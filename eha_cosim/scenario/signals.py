@@ -45,6 +45,7 @@ __all__ = [
     "Sine",
     "Chirp",
     "Table",
+    "HeldTable",
     "make_signal",
     "SIGNAL_TYPES",
 ]
@@ -313,6 +314,21 @@ class Table(Signal):
 
     def _eval(self, t):
         return np.interp(t, self._t, self._v)
+
+
+class HeldTable(Table):
+    """Zero-order hold of logged samples: a value logged at t_k acts from t_k until the
+    next sample, as a real-time target holds its commands between samples. Held
+    constant outside the table, like :class:`Table`; not a YAML signal (recordings
+    given to ``identify`` and ``diagnose`` become one)."""
+
+    #: a time this close before a sample counts as at it [s]: the master's times (k*h)
+    #: and the logged ones differ by round-off
+    SAMPLE_TIME_TOLERANCE = 1e-9
+
+    def _eval(self, t):
+        idx = np.searchsorted(self._t, np.asarray(t, float) + self.SAMPLE_TIME_TOLERANCE, "right")
+        return self._v[np.clip(idx - 1, 0, self._t.size - 1)]
 
 
 # ---------------------------------------------------------------------------------------
