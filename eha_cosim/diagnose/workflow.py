@@ -719,9 +719,7 @@ def diagnose(
                     signatures[c["key"]] = cs.r - c["r_fixed"]
             named = [c for c in ranked if c["named"]]
             if not named and st.try_pairs:
-                # partners: the singles with evidence of their own (ΔBIC), not a share
-                # of the gap closed, which a refined calibration can take away
-                top = [c for c in ranked if c["significant"] and c["closed"] > 0][:3]
+                top = [c for c in ranked if c["closed"] > 0.1][:3]
                 pjobs = []
                 for a, b in itertools.combinations([c["effects"][0] for c in top], 2):
                     if (
