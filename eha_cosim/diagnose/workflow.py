@@ -1346,13 +1346,6 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
             or _penalised(off, u_prior, w_prior) < _penalised(better[1], u_prior, w_prior)
         ):
             better = (c["key"], off)
-    # every candidate's joint point with its effect switched off: the joint fits move the
-    # uncertain set too, and a fit that took its effect to (nearly) off has found a
-    # calibration-only explanation that the calibration's own search missed
-    off = _best_switched_off(ctx, ranked)
-    ref = better[1] if better is not None else cal
-    if off is not None and _penalised(off[1], u_prior, w_prior) < _penalised(ref, u_prior, w_prior):
-        better = off
     refit = None
     if better is not None:
         key, off = better
@@ -1373,25 +1366,6 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
         refit = (key, off, cs, ctx)
     ranked.sort(key=lambda c: c["bic"])
     return ranked, refit
-
-
-def _best_switched_off(ctx, ranked):
-    """The candidates' joint points with their effects switched off (one simulation
-    each), the best recalibrated by a short LM: (candidate key, LMResult), or None."""
-    if not ranked:
-        return None
-    run_cal = ctx.pool.runner(ctx.cal_params)
-    points = [np.array([p.to_u(c["values"][v]) for v, p in ctx.cal_params]) for c in ranked]
-    outs = run_cal(points)
-    costs = [_penalised_r(o[0], u, ctx.u_prior, ctx.w_prior) for o, u in zip(outs, points)]
-    i = int(np.argmin(costs))
-    if not math.isfinite(costs[i]):
-        return None
-    off = lm_fit(
-        run_cal, points[i], ctx.u_prior, ctx.w_prior, ctx.st.recheck_iterations, start=outs[i]
-    )
-    off.runs += len(points)
-    return ranked[i]["key"], off
 
 
 def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
