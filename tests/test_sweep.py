@@ -327,6 +327,41 @@ axes:
     assert out.executed == 12 - done and out.reused == done and len(out.rows) == 12
 
 
+def test_an_interrupt_right_after_the_logs_append_keeps_the_run_in_the_table(
+    base, tmp_path, monkeypatch
+):
+    """The window the CLI test above can hit by chance (CI, 2026-12-24): the run is in
+    the log, the interrupt arrives before the loop has taken it into its rows."""
+    from eha_cosim.sweep.store import SweepStore
+
+    p = write_sweep(
+        base,
+        "interrupt_after_append",
+        """\
+axes:
+  LoadBench.F_bk: {start: 10 N, stop: 40 N, num: 4}
+"""
+        + METRICS,
+    )
+    append = SweepStore.append
+    calls = []
+
+    def append_then_interrupt(self, row):
+        append(self, row)
+        calls.append(row["key"])
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(SweepStore, "append", append_then_interrupt)
+    out_dir = tmp_path / "o"
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(p, out_dir, workers=1, progress=False)
+    assert [r["key"] for r in read_table(out_dir / "results.csv")] == calls
+    monkeypatch.setattr(SweepStore, "append", append)
+    out = run_sweep(p, out_dir, workers=1, progress=False)
+    assert out.executed == 2 and out.reused == 2 and out.complete
+
+
 def test_changed_definition_is_refused_then_restart(base, tmp_path):
     p = write_sweep(base, "changed", "axes:\n  LoadBench.F_bk: [10 N, 20 N]\n" + METRICS)
     run_sweep(p, tmp_path / "o", workers=1, progress=False)

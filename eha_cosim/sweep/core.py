@@ -359,6 +359,12 @@ def run_sweep(
         complete = True
     finally:
         interrupted = not complete
+        if interrupted:
+            # an interrupt between the log's append and `rows[...] = row` leaves a run
+            # recorded only in the log: the log is the record, so the table follows it
+            for k, row in store.read_log().items():
+                if k in planned and k not in rows:
+                    rows[k] = row
         if bar is not None:
             bar.close()
         if eng is not None:
