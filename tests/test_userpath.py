@@ -373,3 +373,84 @@ def test_plots_drawn_in_a_child_fall_back_to_this_process():
         [sys.executable, "-c", _CHILD_CHECKS], capture_output=True, text=True, timeout=120
     )
     assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr
+
+
+_PLOTTER_CHECKS = """
+import os
+from eha_cosim.runner import core
+
+core._a_core_is_free = lambda: True  # fork whatever the machine's load
+me = os.getpid()
+
+# closed unused (a run without plots, or one that failed): the child leaves, is reaped
+p = core._Plotter.start()
+pid = p.pid
+p.close()
+try:
+    os.waitpid(pid, os.WNOHANG)
+    raise SystemExit("the unused plotter was not reaped")
+except ChildProcessError:
+    pass
+
+
+def where(names):  # in __main__: the forked child unpickles it by name
+    return [n + ("@child" if os.getpid() != me else "@here") for n in names]
+
+
+with core._Plotter.start() as p:
+    assert sorted(p.draw(where, ["a"], ["b", "c"])()) == ["a@child", "b@child", "c@child"]
+
+
+def fails(names):
+    raise RuntimeError("the plotter fails")
+
+
+with core._Plotter.start() as p:
+    assert p.draw(fails, ["a"], ["b"])() is None  # the caller then draws here
+print("ok")
+"""
+
+
+def test_the_early_plotter_reports_its_plots_or_none():
+    r = subprocess.run(
+        [sys.executable, "-c", _PLOTTER_CHECKS], capture_output=True, text=True, timeout=120
+    )
+    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr
+
+
+_RUN_WITH_PLOTTER = """
+import sys
+from eha_cosim.runner import core
+
+if sys.argv[2] == "plotter":
+    core._a_core_is_free = lambda: True
+    started = core._Plotter.start
+
+    def announced(cls):
+        p = started()
+        print("plotter" if p is not None else "no plotter")
+        return p
+
+    core._Plotter.start = classmethod(announced)
+core.run_scenario(sys.argv[1] + "/scenarios/short.yaml", sys.argv[1] + "/out/" + sys.argv[2])
+"""
+
+
+def test_plots_of_the_early_plotter_are_the_same_bytes(fmu_dir, tmp_path):
+    """The plots drawn by the plotter forked before the master stepped, and by this
+    process alone (EHA_COSIM_NO_FORK): the same files, byte for byte."""
+    proj = _project(tmp_path, fmu_dir)
+    for how, env in (("plotter", {}), ("here", {"EHA_COSIM_NO_FORK": "1"})):
+        r = subprocess.run(
+            [sys.executable, "-c", _RUN_WITH_PLOTTER, str(proj), how],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            env={**os.environ, **env},
+        )
+        assert r.returncode == 0, r.stderr
+        assert r.stdout.split() == (["plotter"] if how == "plotter" else []), r.stdout
+    a, b = proj / "out" / "plotter", proj / "out" / "here"
+    pngs = sorted(p.name for p in b.glob("*.png"))
+    assert pngs == sorted(p.name for p in a.glob("*.png")) and len(pngs) >= 3
+    assert _hashes(a, pngs) == _hashes(b, pngs)

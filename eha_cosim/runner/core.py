@@ -49,6 +49,7 @@ Defaults (when the scenario's ``master`` section does not say):
 
 from __future__ import annotations
 
+import contextlib
 import os
 import time as _time
 from dataclasses import dataclass, field
@@ -697,111 +698,117 @@ def run_scenario(
         # vouches for the set; every file is written again, atomically, at the end)
         for name in ("summary.json", "result.csv", "result.mat", *_PLOT_FILES):
             _unlink(Path(out_dir), name)
-    res = sim.run()
-    if settings["step"] is None:
-        settings["step"] = sim.step
-    if record is None:
-        record = [k for k, _f, _v in sim.record]
-    # an FMU that asked to stop ended the run cleanly: its data are a result
-    complete = res.status in ("ok", "terminated")
-    units = {}
-    for name in res.data:
-        try:
-            f, v = sysd.resolve(name)
-            units[name] = sysd.info(f).unit(v) or ""
-        except InputError:
-            units[name] = ""
-    meta = {"complete": complete, "status": res.status, "scenario": scenario.name}
-    if not complete:
-        meta["message"] = res.message
-        meta["failure"] = res.failure
-    r_time, r_data = res.time, dict(res.data)
-    if not complete and r_time.size and r_data:
-        # a divergence to NaN/Inf is recorded in the row where it appears: the files keep
-        # the finite rows before it (the value itself is in summary.json's failure), so
-        # that result.csv reads back as measured data
-        num = [np.asarray(v, float) for v in r_data.values() if np.asarray(v).dtype != object]
-        finite = np.all(np.isfinite(np.vstack(num)), axis=0) if num else np.ones(r_time.size, bool)
-        if not finite.all():
-            n_ok = int(np.argmin(finite))
-            r_time = r_time[:n_ok]
-            r_data = {k: np.asarray(v)[:n_ok] for k, v in r_data.items()}
-    # the EHA's channels and display units for its systems only; a generic system of
-    # foreign FMUs is written in its variables' own units
-    channels = NO_CHANNELS if scenario.generic else eha.CHANNELS
-    result = Result(r_time, r_data, units, meta, channels)
+    # matplotlib's import (0.3 s) overlaps the master's stepping in a child that then
+    # draws the plots; None where no core is free for it (then all is drawn here)
+    plotter = _Plotter.start() if write_files and plots else None
+    with plotter or contextlib.nullcontext():
+        res = sim.run()
+        if settings["step"] is None:
+            settings["step"] = sim.step
+        if record is None:
+            record = [k for k, _f, _v in sim.record]
+        # an FMU that asked to stop ended the run cleanly: its data are a result
+        complete = res.status in ("ok", "terminated")
+        units = {}
+        for name in res.data:
+            try:
+                f, v = sysd.resolve(name)
+                units[name] = sysd.info(f).unit(v) or ""
+            except InputError:
+                units[name] = ""
+        meta = {"complete": complete, "status": res.status, "scenario": scenario.name}
+        if not complete:
+            meta["message"] = res.message
+            meta["failure"] = res.failure
+        r_time, r_data = res.time, dict(res.data)
+        if not complete and r_time.size and r_data:
+            # a divergence to NaN/Inf is recorded in the row where it appears: the files keep
+            # the finite rows before it (the value itself is in summary.json's failure), so
+            # that result.csv reads back as measured data
+            num = [np.asarray(v, float) for v in r_data.values() if np.asarray(v).dtype != object]
+            finite = (
+                np.all(np.isfinite(np.vstack(num)), axis=0) if num else np.ones(r_time.size, bool)
+            )
+            if not finite.all():
+                n_ok = int(np.argmin(finite))
+                r_time = r_time[:n_ok]
+                r_data = {k: np.asarray(v)[:n_ok] for k, v in r_data.items()}
+        # the EHA's channels and display units for its systems only; a generic system of
+        # foreign FMUs is written in its variables' own units
+        channels = NO_CHANNELS if scenario.generic else eha.CHANNELS
+        result = Result(r_time, r_data, units, meta, channels)
 
-    checks = [evaluate_check(c, result) for c in scenario.checks]
-    if not complete:
-        for c in checks:
-            c["passed"] = False
-            c["ok"] = False
-            c["status"] = "incomplete"
-            c["message"] = f"run incomplete ({res.status}): {res.message}"
-    metrics = standard_metrics(scenario, result)
-    pres = {}
-    for port, arr in res.power_residual.items():
-        a = np.asarray(arr, float)
-        pres[port] = float(np.max(np.abs(a))) if a.size and np.all(np.isfinite(a)) else None
-    summary = {
-        "scenario": scenario.name,
-        "about": scenario.about,
-        "scenario_file": None if scenario.path is None else str(scenario.path),
-        "status": res.status,
-        "complete": complete,
-        "message": res.message or None,
-        "failure": res.failure,
-        "t_end": float(res.time[-1]) if res.time.size else None,
-        "stop_time": scenario.stop_time,
-        "metrics": metrics,
-        "checks": checks,
-        "checks_passed": sum(1 for c in checks if c.get("passed")),
-        "checks_ok": bool(complete and all(c.get("ok") for c in checks)),
-        "wall_time": None,
-        "master_wall_time": res.wall_time,
-        "real_time_factor": res.real_time_factor if complete else None,
-        "settings": {
-            "system": sysd.name,
-            "monolithic": bool(sysd.monolithic),
-            "fmus": {f: str(p) for f, p in sysd.fmus.items()},
-            "algorithm": res.algorithm,
-            "step": settings["step"],
-            "step_multiples": settings["step_multiples"],
-            "extrapolation": settings["extrapolation"],
-            "algorithm_options": opts,
-            "bounds": {**sysd.bounds, **dict(bounds or {})} if bounds is not False else False,
-            "defaults_used": settings["defaults_used"],
-            "notes": settings["notes"],
-            "start_time": scenario.start_time,
+        checks = [evaluate_check(c, result) for c in scenario.checks]
+        if not complete:
+            for c in checks:
+                c["passed"] = False
+                c["ok"] = False
+                c["status"] = "incomplete"
+                c["message"] = f"run incomplete ({res.status}): {res.message}"
+        metrics = standard_metrics(scenario, result)
+        pres = {}
+        for port, arr in res.power_residual.items():
+            a = np.asarray(arr, float)
+            pres[port] = float(np.max(np.abs(a))) if a.size and np.all(np.isfinite(a)) else None
+        summary = {
+            "scenario": scenario.name,
+            "about": scenario.about,
+            "scenario_file": None if scenario.path is None else str(scenario.path),
+            "status": res.status,
+            "complete": complete,
+            "message": res.message or None,
+            "failure": res.failure,
+            "t_end": float(res.time[-1]) if res.time.size else None,
             "stop_time": scenario.stop_time,
-            "parameters": params,
-            "parameter_overrides": overrides,
-            "inputs": {
-                k: (s.describe() if hasattr(s, "describe") else s)
-                for k, s in scenario.inputs.items()
+            "metrics": metrics,
+            "checks": checks,
+            "checks_passed": sum(1 for c in checks if c.get("passed")),
+            "checks_ok": bool(complete and all(c.get("ok") for c in checks)),
+            "wall_time": None,
+            "master_wall_time": res.wall_time,
+            "real_time_factor": res.real_time_factor if complete else None,
+            "settings": {
+                "system": sysd.name,
+                "monolithic": bool(sysd.monolithic),
+                "fmus": {f: str(p) for f, p in sysd.fmus.items()},
+                "algorithm": res.algorithm,
+                "step": settings["step"],
+                "step_multiples": settings["step_multiples"],
+                "extrapolation": settings["extrapolation"],
+                "algorithm_options": opts,
+                "bounds": {**sysd.bounds, **dict(bounds or {})} if bounds is not False else False,
+                "defaults_used": settings["defaults_used"],
+                "notes": settings["notes"],
+                "start_time": scenario.start_time,
+                "stop_time": scenario.stop_time,
+                "parameters": params,
+                "parameter_overrides": overrides,
+                "inputs": {
+                    k: (s.describe() if hasattr(s, "describe") else s)
+                    for k, s in scenario.inputs.items()
+                },
+                "record": record,
+                "compiled_kernel": bool(res.stats.get("kernel")),
             },
-            "record": record,
-            "compiled_kernel": bool(res.stats.get("kernel")),
-        },
-        "power_residual_max_abs [W]": pres,
-        "provenance": provenance(scenario, sysd.fmus, parameters=overrides),
-        "stats": {k: v for k, v in res.stats.items() if not isinstance(v, np.ndarray)},
-    }
-    written = None
-    if write_files:
-        written = Path(out_dir)
+            "power_residual_max_abs [W]": pres,
+            "provenance": provenance(scenario, sysd.fmus, parameters=overrides),
+            "stats": {k: v for k, v in res.stats.items() if not isinstance(v, np.ndarray)},
+        }
+        written = None
+        if write_files:
+            written = Path(out_dir)
+            summary["wall_time"] = _time.perf_counter() - wall0
+            summary = _write_files(written, result, scenario, checks, summary, plots, plotter)
         summary["wall_time"] = _time.perf_counter() - wall0
-        summary = _write_files(written, result, scenario, checks, summary, plots)
-    summary["wall_time"] = _time.perf_counter() - wall0
-    return RunOutcome(
-        result=result,
-        checks=checks,
-        summary=summary,
-        status=res.status,
-        out_dir=written,
-        scenario=scenario,
-        cosim=res,
-    )
+        return RunOutcome(
+            result=result,
+            checks=checks,
+            summary=summary,
+            status=res.status,
+            out_dir=written,
+            scenario=scenario,
+            cosim=res,
+        )
 
 
 def _with_options(scenario, stop_time, step, algorithm, record):
@@ -898,10 +905,23 @@ def _unlink(directory: Path, name: str) -> None:
         pass
 
 
-def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bool) -> dict:
+def _plot_names(result, out, options: dict, only) -> list[str]:
+    """The plots of ``only`` drawn into ``out`` (module level: a :class:`_Plotter` is
+    sent it pickled); the names of those written."""
+    from ..results.files import write_plots
+
+    return [p.name for p in write_plots(result, out, only=only, **options)]
+
+
+def _write_files(
+    out: Path, result: Result, scenario, checks, summary, plots: bool, plotter=None
+) -> dict:
     """result.csv, result.mat, plots, then summary.json (last: its ``complete`` vouches
-    for the set).  A stale summary.json is removed first, stale plots afterwards."""
-    from ..results.files import preload_writers, write_plots, write_result_files
+    for the set).  A stale summary.json is removed first, stale plots afterwards.
+    ``plotter``: a :class:`_Plotter` started before the master stepped, or None."""
+    import functools
+
+    from ..results.files import preload_writers, write_result_files
     from ..scenario.signals import Chirp
 
     out.mkdir(parents=True, exist_ok=True)
@@ -922,33 +942,37 @@ def _write_files(out: Path, result: Result, scenario, checks, summary, plots: bo
         title = scenario.name + ("" if result.complete else " (INCOMPLETE)")
         pchecks = plot_checks(scenario, checks, result)
 
-        def render(only):
-            return [
-                p.name
-                for p in write_plots(
-                    result,
-                    out,
-                    title=title,
-                    chirp_input=chirp_in,
-                    chirp_output=chirp_out,
-                    marks=marks or None,
-                    checks=pchecks,
-                    only=only,
-                )
-            ]
-
-        # the plots (the slowest files, about 0.1-0.3 s each) are shared between a forked
-        # child and this process, which writes result.csv and result.mat first: two
-        # cores, half the wait. The child takes the Bode plot (the costliest, two
-        # log-scaled panels) or else the speed plot, and the checks.
+        render = functools.partial(
+            _plot_names,
+            result,
+            out,
+            {
+                "title": title,
+                "chirp_input": chirp_in,
+                "chirp_output": chirp_out,
+                "marks": marks or None,
+                "checks": pchecks,
+            },
+        )
+        # the plots (the slowest files, about 0.1-0.3 s each) are drawn by two processes
+        # while this one writes result.csv and result.mat: two cores, half the wait. One
+        # takes the Bode plot (the costliest, two log-scaled panels) or else the speed
+        # plot, and the checks.
         theirs = ("bode.png" if chirp_out else "speed.png", "checks.png")
-        # matplotlib imported once, here, and inherited by the child (0.4 s: not twice)
-        preload_writers(plots=True)
-        waiter = _in_child(lambda: render(theirs))
-        write_result_files(out, result, summary=False)
-        mine = render([n for n in _PLOT_FILES if n not in theirs])
-        drawn = set(mine) | set(waiter())
-        pngs = [n for n in _PLOT_FILES if n in drawn]
+        rest = tuple(n for n in _PLOT_FILES if n not in theirs)
+        drawn = None
+        if plotter is not None:  # matplotlib imported there while the master stepped
+            wait = plotter.draw(render, theirs, rest)
+            write_result_files(out, result, summary=False)
+            drawn = wait()  # None: the plotter failed, everything is drawn here
+        if drawn is None:
+            # matplotlib imported once, here, and inherited by the child (0.4 s: not twice)
+            preload_writers(plots=True)
+            waiter = _in_child(lambda: render(theirs), only_if_free=plotter is None)
+            if plotter is None:
+                write_result_files(out, result, summary=False)
+            drawn = render(rest) + waiter()
+        pngs = [n for n in _PLOT_FILES if n in set(drawn)]
     else:
         write_result_files(out, result, summary=False)
     for name in _PLOT_FILES:
@@ -1025,3 +1049,108 @@ def _in_child(fn, *, only_if_free: bool = True):
         return json.loads(data)
 
     return wait
+
+
+class _Plotter:
+    """A child forked before the master steps: it imports matplotlib meanwhile (the 0.3 s
+    that otherwise follow the master), then draws the plots it is sent, in two
+    processes (it forks once more, matplotlib inherited), and reports their names.
+    Forked only where :func:`_in_child` would fork; a child that fails or dies makes
+    :meth:`draw`'s waiter return None (the caller draws them itself)."""
+
+    def __init__(self, pid: int, jobs: int, names: int):
+        self.pid, self._jobs, self._names = pid, jobs, names
+
+    @classmethod
+    def start(cls) -> _Plotter | None:
+        import threading
+
+        if (
+            not hasattr(os, "fork")
+            or os.environ.get("EHA_COSIM_NO_FORK")
+            or threading.active_count() > 1  # forking a threaded program can deadlock
+            or not _a_core_is_free()
+        ):
+            return None
+        jobs_r, jobs_w = os.pipe()
+        names_r, names_w = os.pipe()
+        try:
+            pid = os.fork()
+        except OSError:
+            for fd in (jobs_r, jobs_w, names_r, names_w):
+                os.close(fd)
+            return None
+        if pid == 0:  # the child: leaves without running any of the parent's exits
+            code = 1  # (Ctrl-C reaches it too; the parent's end closed: it just leaves)
+            try:
+                os.close(jobs_w)
+                os.close(names_r)
+                cls._serve(jobs_r, names_w)
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(jobs_r)
+        os.close(names_w)
+        return cls(pid, jobs_w, names_r)
+
+    @staticmethod
+    def _serve(jobs: int, names: int) -> None:
+        import json
+        import pickle
+
+        from ..results.files import preload_writers
+
+        preload_writers(plots=True)
+        with os.fdopen(jobs, "rb") as fh:
+            job = fh.read()
+        if not job:  # closed unused (no plots, or the run failed)
+            return
+        render, theirs, rest = pickle.loads(job)
+        waiter = _in_child(lambda: render(theirs), only_if_free=False)
+        drawn = render(rest) + waiter()
+        with os.fdopen(names, "wb") as fh:
+            fh.write(json.dumps(drawn).encode())
+
+    def draw(self, render, theirs, rest) -> Callable[[], list[str] | None]:
+        """Send the job (``render(names)`` draws those plots); returns the waiter."""
+        import pickle
+
+        job = pickle.dumps((render, theirs, rest), protocol=pickle.HIGHEST_PROTOCOL)
+        jobs, self._jobs = self._jobs, None
+        try:
+            with os.fdopen(jobs, "wb") as fh:
+                fh.write(job)
+        except OSError:  # the child is gone (BrokenPipeError)
+            pass
+        return self._wait
+
+    def _wait(self) -> list[str] | None:
+        import json
+
+        names, self._names = self._names, None
+        with os.fdopen(names, "rb") as fh:
+            data = fh.read()
+        ok = self._reap() == 0
+        return json.loads(data) if ok and data else None
+
+    def _reap(self) -> int | None:
+        if self.pid is None:
+            return None
+        pid, self.pid = self.pid, None
+        _, status = os.waitpid(pid, 0)
+        return os.waitstatus_to_exitcode(status)
+
+    def __enter__(self) -> _Plotter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """End the child if it was not used (or not waited for): idempotent."""
+        for attr in ("_jobs", "_names"):
+            fd = getattr(self, attr)
+            if fd is not None:
+                setattr(self, attr, None)
+                os.close(fd)
+        self._reap()
