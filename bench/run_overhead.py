@@ -122,7 +122,7 @@ def main(argv=None) -> int:
         f"{args.repeats} interleaved repetitions (min / median):"
     )
     print(
-        f"  {'':16s} {'whole run [s]':>15s} {'master [s]':>13s} {'overhead [s]':>14s} "
+        f"  {'':16s} {'whole run [s]':>15s} {'master [s]':>13s} {'overhead [s]':>16s} "
         f"{'whole/master':>13s} {'CPU [s]':>13s}"
     )
     for name, _ in candidates:
@@ -133,7 +133,7 @@ def main(argv=None) -> int:
         print(
             f"  {name:16s} {min(w):6.2f} / {statistics.median(w):5.2f}  "
             f"{min(m):5.2f} / {statistics.median(m):5.2f}  "
-            f"{min(o):5.2f} / {statistics.median(o):5.2f}  "
+            f"{min(o):6.3f} / {statistics.median(o):6.3f}  "
             f"{min(x / y for x, y, _ in times[name]):12.2f}x  "
             f"{min(c):5.2f} / {statistics.median(c):5.2f}"
         )

@@ -454,3 +454,24 @@ def test_plots_of_the_early_plotter_are_the_same_bytes(fmu_dir, tmp_path):
     pngs = sorted(p.name for p in b.glob("*.png"))
     assert pngs == sorted(p.name for p in a.glob("*.png")) and len(pngs) >= 3
     assert _hashes(a, pngs) == _hashes(b, pngs)
+
+
+@pytest.mark.parametrize(
+    "cpus,load,now,free",
+    [
+        (2, 0.2, 1, True),  # idle: only this process runs
+        (2, 1.3, 1, True),  # the last minute's runs, nothing runnable now
+        (2, 1.3, 2, False),  # another task runs now
+        (2, 2.5, 1, False),  # a steady load, caught between its bursts
+        (1, 0.0, 1, False),  # one CPU: never
+        (2, 0.5, None, True),  # no /proc: the average alone
+        (2, 1.3, None, False),
+    ],
+)
+def test_a_core_is_free_for_the_plots(monkeypatch, cpus, load, now, free):
+    from eha_cosim.runner import core
+
+    monkeypatch.setattr(core.os, "sched_getaffinity", lambda pid: set(range(cpus)))
+    monkeypatch.setattr(core.os, "getloadavg", lambda: (load, load, load))
+    monkeypatch.setattr(core, "_runnable_now", lambda: now)
+    assert core._a_core_is_free() is free

@@ -988,12 +988,25 @@ def _write_files(
     )
 
 
+def _runnable_now() -> int | None:
+    """The tasks runnable at this instant, this one included (Linux: /proc/loadavg's
+    fourth field), or None where that is not known."""
+    try:
+        with open("/proc/loadavg") as fh:
+            return int(fh.read().split()[3].split("/")[0])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
 def _a_core_is_free() -> bool:
-    """Whether a forked child would get a core of its own: the machine's 1-minute load
-    average (every user's runnable tasks) is below the CPUs this process may use minus
-    one. On a busy machine a child only shares our core: the fork costs CPU (copied
-    pages, fonts loaded twice: 0.2 s for the chirp's plots) and no wall time is saved
-    (bench/run_overhead.py: the whole run 0.3 s slower at a load of 3 on 2 CPUs)."""
+    """Whether a forked child would get a core of its own. On a busy machine a child
+    only shares our core: the fork costs CPU (copied pages, fonts loaded twice: 0.2 s
+    for the chirp's plots) and no wall time is saved (bench/run_overhead.py: the whole
+    run 0.3 s slower at a load of 3 on 2 CPUs). Where the runnable tasks of this
+    instant are known: no other task runnable beyond the CPUs this process may use
+    minus one, and the 1-minute load average below those CPUs (a steady load); else the
+    average alone below the CPUs minus one. The average alone lags: a run right after
+    another (a user's next run, a benchmark's) counts the last one's load for a minute."""
     try:
         cpus = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
@@ -1002,6 +1015,9 @@ def _a_core_is_free() -> bool:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):
         return cpus > 1
+    now = _runnable_now()
+    if now is not None:
+        return now - 1 < cpus - 1 and load < cpus
     return load < cpus - 1
 
 
