@@ -236,8 +236,11 @@ def _looks_complete(out: Path) -> list[str]:
     return found
 
 
+@pytest.mark.parametrize("plots", [False, True], ids=["no-plots", "plots"])
 @pytest.mark.parametrize("sig,code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
-def test_interrupted_run_leaves_nothing_that_looks_complete(sig, code, tmp_path, fmu_dir):
+def test_interrupted_run_leaves_nothing_that_looks_complete(sig, code, plots, tmp_path, fmu_dir):
+    """With plots, a child that draws them has been forked before the master steps
+    (where a core is free): it must leave with the run, drawing nothing."""
     out = tmp_path / "out"
     # a previous, complete run in the same directory
     short = _scenario(tmp_path / "short.yaml", "long_run", stop=0.02)
@@ -248,7 +251,8 @@ def test_interrupted_run_leaves_nothing_that_looks_complete(sig, code, tmp_path,
     long = _scenario(tmp_path / "long.yaml", "long_run", stop=30)
     env = dict(os.environ, MPLBACKEND="Agg")
     proc = subprocess.Popen(
-        [sys.executable, "-m", "eha_cosim.cli", "run", str(long), "--out", str(out), "--no-plots"],
+        [sys.executable, "-m", "eha_cosim.cli", "run", str(long), "--out", str(out)]
+        + ([] if plots else ["--no-plots"]),
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
@@ -272,6 +276,7 @@ def test_interrupted_run_leaves_nothing_that_looks_complete(sig, code, tmp_path,
     assert "Traceback" not in stderr
     assert ("interrupted" if sig == signal.SIGINT else "terminated") in stderr
     assert _looks_complete(out) == [], _looks_complete(out)
+    assert not list(out.glob("*.png"))
 
 
 def test_interrupt_while_writing_files(tmp_path, monkeypatch, fmu_dir):

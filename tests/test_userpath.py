@@ -345,38 +345,10 @@ def test_pytest_collects_scenario_files_and_folders(fmu_dir, tmp_path, pytester,
     assert r.ret == pytest.ExitCode.NO_TESTS_COLLECTED
 
 
-_CHILD_CHECKS = """
-import os
-from eha_cosim.runner.core import _in_child
-
-me = os.getpid()
-# forked whatever the machine's load (a busy machine draws here: the same result)
-assert _in_child(lambda: [os.getpid() != me, 2], only_if_free=False)() == [True, 2]
-assert _in_child(lambda: ["position.png", 2])() == ["position.png", 2]
-
-
-def only_here():
-    if os.getpid() != me:
-        raise RuntimeError("the child fails")
-    return ["drawn here"]
-
-
-assert _in_child(only_here, only_if_free=False)() == ["drawn here"]
-print("ok")
-"""
-
-
-def test_plots_drawn_in_a_child_fall_back_to_this_process():
-    # in a fresh interpreter: a process with other threads never forks (by design), and
-    # pytest's process may hold threads that earlier tests' libraries left behind
-    r = subprocess.run(
-        [sys.executable, "-c", _CHILD_CHECKS], capture_output=True, text=True, timeout=120
-    )
-    assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr
-
-
 _PLOTTER_CHECKS = """
 import os
+import sys
+import time
 from eha_cosim.runner import core
 
 core._a_core_is_free = lambda: True  # fork whatever the machine's load
@@ -407,13 +379,30 @@ def fails(names):
 
 with core._Plotter.start() as p:
     assert p.draw(fails, ["a"], ["b"])() is None  # the caller then draws here
+
+
+def slow(names):  # both drawing processes: a long plot, a file at its end
+    time.sleep(60)
+    open(os.path.join(sys.argv[1], names[0]), "w").close()
+
+
+# closed before its answer (an interrupted run): both processes stopped, nothing drawn
+p = core._Plotter.start()
+p.draw(slow, ["a"], ["b"])
+time.sleep(1.0)  # both are drawing
+t0 = time.monotonic()
+p.close()
+assert time.monotonic() - t0 < 20 and os.listdir(sys.argv[1]) == [], os.listdir(sys.argv[1])
 print("ok")
 """
 
 
-def test_the_early_plotter_reports_its_plots_or_none():
+def test_the_early_plotter_reports_its_plots_or_none(tmp_path):
     r = subprocess.run(
-        [sys.executable, "-c", _PLOTTER_CHECKS], capture_output=True, text=True, timeout=120
+        [sys.executable, "-c", _PLOTTER_CHECKS, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert r.returncode == 0 and r.stdout.strip().endswith("ok"), r.stderr
 

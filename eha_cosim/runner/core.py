@@ -51,6 +51,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import signal
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -960,18 +961,23 @@ def _write_files(
         # plot, and the checks.
         theirs = ("bode.png" if chirp_out else "speed.png", "checks.png")
         rest = tuple(n for n in _PLOT_FILES if n not in theirs)
-        drawn = None
-        if plotter is not None:  # matplotlib imported there while the master stepped
-            wait = plotter.draw(render, theirs, rest)
-            write_result_files(out, result, summary=False)
-            drawn = wait()  # None: the plotter failed, everything is drawn here
-        if drawn is None:
-            # matplotlib imported once, here, and inherited by the child (0.4 s: not twice)
-            preload_writers(plots=True)
-            waiter = _in_child(lambda: render(theirs), only_if_free=plotter is None)
-            if plotter is None:
+        try:
+            drawn = None
+            if plotter is not None:  # matplotlib imported there while the master stepped
+                wait = plotter.draw(render, theirs, rest)
                 write_result_files(out, result, summary=False)
-            drawn = render(rest) + waiter()
+                drawn = wait()  # None: the plotter failed, everything is drawn here
+            else:
+                write_result_files(out, result, summary=False)
+            if drawn is None:
+                preload_writers(plots=True)
+                drawn = render(None)
+        except BaseException:  # Ctrl-C, SIGTERM, a full disk: no file of this run stays
+            if plotter is not None:
+                plotter.close()  # stopped, and its files settled, before they are removed
+            for name in ("result.csv", "result.mat", *_PLOT_FILES):
+                _unlink(out, name)
+            raise
         pngs = [n for n in _PLOT_FILES if n in set(drawn)]
     else:
         write_result_files(out, result, summary=False)
@@ -1021,61 +1027,20 @@ def _a_core_is_free() -> bool:
     return load < cpus - 1
 
 
-def _in_child(fn, *, only_if_free: bool = True):
-    """Run ``fn()`` (its result: JSON data) in a forked child; returns a function that
-    waits for it and gives the result. Where fork is not available (or this process has
-    other threads), no core is free for it (``only_if_free``, :func:`_a_core_is_free`),
-    or the child fails, ``fn`` runs here instead (when waited for): the result is the
-    same, only later."""
-    import json
-    import threading
-
-    if (
-        not hasattr(os, "fork")
-        or os.environ.get("EHA_COSIM_NO_FORK")
-        or threading.active_count() > 1  # forking a threaded program can deadlock
-        or (only_if_free and not _a_core_is_free())
-    ):
-        return fn
-    r, w = os.pipe()
-    try:
-        pid = os.fork()
-    except OSError:
-        os.close(r)
-        os.close(w)
-        return fn
-    if pid == 0:  # the child: draw, report, leave without running any of the parent's exits
-        code = 1  # (Ctrl-C reaches it too: its atomic writes clean up, then it leaves)
-        try:
-            os.close(r)
-            data = json.dumps(fn()).encode()
-            with os.fdopen(w, "wb") as fh:
-                fh.write(data)
-            code = 0
-        finally:
-            os._exit(code)
-    os.close(w)
-
-    def wait():
-        with os.fdopen(r, "rb") as fh:
-            data = fh.read()
-        _, status = os.waitpid(pid, 0)
-        if os.waitstatus_to_exitcode(status) != 0 or not data:
-            return fn()
-        return json.loads(data)
-
-    return wait
-
-
 class _Plotter:
     """A child forked before the master steps: it imports matplotlib meanwhile (the 0.3 s
     that otherwise follow the master), then draws the plots it is sent, in two
     processes (it forks once more, matplotlib inherited), and reports their names.
-    Forked only where :func:`_in_child` would fork; a child that fails or dies makes
-    :meth:`draw`'s waiter return None (the caller draws them itself)."""
+    Forked only where a core is free for it (:func:`_a_core_is_free`) and this process
+    has no other thread; a child that fails makes :meth:`draw`'s waiter return None
+    (the caller then draws them itself). The child leads a process group of its own:
+    :meth:`close` before the waiter has answered (an interrupted or failed run) stops
+    both drawing processes with SIGINT and waits for them, so that their files are
+    settled (written or cleaned up) before the caller removes them."""
 
     def __init__(self, pid: int, jobs: int, names: int):
         self.pid, self._jobs, self._names = pid, jobs, names
+        self._sent = False
 
     @classmethod
     def start(cls) -> _Plotter | None:
@@ -1097,14 +1062,22 @@ class _Plotter:
                 os.close(fd)
             return None
         if pid == 0:  # the child: leaves without running any of the parent's exits
-            code = 1  # (Ctrl-C reaches it too; the parent's end closed: it just leaves)
+            code = 1
             try:
+                os.setpgid(0, 0)
+                # Ctrl-C reaches it through the run (close), as KeyboardInterrupt: its
+                # atomic writes clean up (a caller may have ignored SIGINT)
+                signal.signal(signal.SIGINT, signal.default_int_handler)
                 os.close(jobs_w)
                 os.close(names_r)
                 cls._serve(jobs_r, names_w)
                 code = 0
             finally:
                 os._exit(code)
+        try:
+            os.setpgid(pid, pid)  # on both sides: whichever runs first
+        except OSError:
+            pass
         os.close(jobs_r)
         os.close(names_w)
         return cls(pid, jobs_w, names_r)
@@ -1122,8 +1095,28 @@ class _Plotter:
         if not job:  # closed unused (no plots, or the run failed)
             return
         render, theirs, rest = pickle.loads(job)
-        waiter = _in_child(lambda: render(theirs), only_if_free=False)
-        drawn = render(rest) + waiter()
+        theirs_r, theirs_w = os.pipe()
+        pid = os.fork()
+        if pid == 0:  # the second drawing process
+            code = 1
+            try:
+                os.close(theirs_r)
+                data = json.dumps(render(theirs)).encode()
+                with os.fdopen(theirs_w, "wb") as fh:
+                    fh.write(data)
+                code = 0
+            finally:
+                os._exit(code)
+        os.close(theirs_w)
+        try:
+            drawn = render(rest)
+            with os.fdopen(theirs_r, "rb") as fh:
+                data = fh.read()
+        finally:
+            _, status = os.waitpid(pid, 0)  # interrupted too: its files settled first
+        if os.waitstatus_to_exitcode(status) != 0 or not data:
+            raise RuntimeError("the plots' second process failed")
+        drawn += json.loads(data)
         with os.fdopen(names, "wb") as fh:
             fh.write(json.dumps(drawn).encode())
 
@@ -1133,6 +1126,7 @@ class _Plotter:
 
         job = pickle.dumps((render, theirs, rest), protocol=pickle.HIGHEST_PROTOCOL)
         jobs, self._jobs = self._jobs, None
+        self._sent = True
         try:
             with os.fdopen(jobs, "wb") as fh:
                 fh.write(job)
@@ -1163,7 +1157,16 @@ class _Plotter:
         self.close()
 
     def close(self) -> None:
-        """End the child if it was not used (or not waited for): idempotent."""
+        """End the child if it was not used, stop it if it was not waited for, and wait
+        for it: idempotent. Unused, it leaves when its end of the job pipe closes."""
+        if self._sent and self.pid is not None:
+            try:
+                os.killpg(self.pid, signal.SIGINT)
+            except OSError:  # not yet its own group leader
+                try:
+                    os.kill(self.pid, signal.SIGINT)
+                except OSError:
+                    pass
         for attr in ("_jobs", "_names"):
             fd = getattr(self, attr)
             if fd is not None:
