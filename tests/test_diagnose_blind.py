@@ -59,7 +59,8 @@ def test_reduced_matrix_covers_every_kind(rows):
 
 
 #: measured when the miss was declared (2026-12-19, commit a1376ca; deterministic: the
-#: budget is sized from a reference cost, not from the machine's load):
+#: budget is sized from a reference cost, not from the machine's load), and the same in
+#: the full matrix at 5a425f5 (256 starts per decoupled half; seed 0 did not change):
 #: - rig/pump_low_speed_leakage: right;
 #: - model/none: no false alarm any more (the recalibration without drive_delay starts
 #:   from the delay folded into tau_mech), but "unexplained", not "nothing missing": the
