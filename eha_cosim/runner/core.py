@@ -922,14 +922,11 @@ def _write_files(
     ``plotter``: a :class:`_Plotter` started before the master stepped, or None."""
     import functools
 
-    from ..results.files import preload_writers, write_result_files
+    from ..results.files import write_result_files
     from ..scenario.signals import Chirp
 
     out.mkdir(parents=True, exist_ok=True)
-    try:
-        os.unlink(out / "summary.json")
-    except FileNotFoundError:
-        pass
+    _unlink(out, "summary.json")
     pngs = []
     if plots and result.time.size >= 2:
         chirp_in = next((v for v, s in scenario.inputs.items() if isinstance(s, Chirp)), None)
@@ -955,22 +952,17 @@ def _write_files(
                 "checks": pchecks,
             },
         )
-        # the plots (the slowest files, about 0.1-0.3 s each) are drawn by two processes
-        # while this one writes result.csv and result.mat: two cores, half the wait. One
-        # takes the Bode plot (the costliest, two log-scaled panels) or else the speed
-        # plot, and the checks.
+        # with a plotter the plots (the slowest files, about 0.1-0.3 s each) are drawn by
+        # its two processes while this one writes result.csv and result.mat: two cores,
+        # half the wait. One takes the Bode plot (the costliest, two log-scaled panels)
+        # or else the speed plot, and the checks.
         theirs = ("bode.png" if chirp_out else "speed.png", "checks.png")
         rest = tuple(n for n in _PLOT_FILES if n not in theirs)
         try:
-            drawn = None
-            if plotter is not None:  # matplotlib imported there while the master stepped
-                wait = plotter.draw(render, theirs, rest)
-                write_result_files(out, result, summary=False)
-                drawn = wait()  # None: the plotter failed, everything is drawn here
-            else:
-                write_result_files(out, result, summary=False)
-            if drawn is None:
-                preload_writers(plots=True)
+            wait = plotter.draw(render, theirs, rest) if plotter is not None else None
+            write_result_files(out, result, summary=False)
+            drawn = wait() if wait is not None else None
+            if drawn is None:  # no plotter, or it failed: everything is drawn here
                 drawn = render(None)
         except BaseException:  # Ctrl-C, SIGTERM, a full disk: no file of this run stays
             if plotter is not None:
@@ -983,10 +975,7 @@ def _write_files(
         write_result_files(out, result, summary=False)
     for name in _PLOT_FILES:
         if name not in pngs:
-            try:
-                os.unlink(out / name)
-            except FileNotFoundError:
-                pass
+            _unlink(out, name)
     extra = {k: v for k, v in summary.items() if k not in ("checks",)}
     extra["files"] = ["result.csv", "result.mat", *pngs, "summary.json"]
     return write_result_files(
