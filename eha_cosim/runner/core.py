@@ -972,15 +972,25 @@ def _write_files(
             raise
         pngs = [n for n in _PLOT_FILES if n in set(drawn)]
     else:
-        write_result_files(out, result, summary=False)
+        try:
+            write_result_files(out, result, summary=False)
+        except BaseException:  # as above: no file of this run stays
+            for name in ("result.csv", "result.mat"):
+                _unlink(out, name)
+            raise
     for name in _PLOT_FILES:
         if name not in pngs:
             _unlink(out, name)
     extra = {k: v for k, v in summary.items() if k not in ("checks",)}
     extra["files"] = ["result.csv", "result.mat", *pngs, "summary.json"]
-    return write_result_files(
-        out, result, scenario, checks, extra_summary=extra, plots=False, data=False
-    )
+    try:
+        return write_result_files(
+            out, result, scenario, checks, extra_summary=extra, plots=False, data=False
+        )
+    except BaseException:  # interrupted before summary.json: no file of this run stays
+        for name in ("result.csv", "result.mat", *_PLOT_FILES):
+            _unlink(out, name)
+        raise
 
 
 def _runnable_now() -> int | None:
