@@ -70,6 +70,9 @@ class Settings:
     decoupled_starts: int = 256
     decoupled_iterations: int = 8
     decoupled_lm_starts: int = 3  # the halves' cost is rugged too (the loops' gains)
+    # an effect's half: LM from its calibration with the magnitudes at this many points
+    # of their ranges, and from the screening's magnitude (_effect_spread_lm)
+    decoupled_effect_starts: int = 5
     jobs: int = 2
     try_pairs: bool = True
     # wall-time target of one diagnosis: the budgets above shrink to fit it, from the
@@ -373,12 +376,27 @@ def _calibrate(
 
 
 def _decoupled_fit(
-    pool, data, scenario, params, u0, u_prior, w_prior, st, log, fmus=None, only=None
+    pool,
+    data,
+    scenario,
+    params,
+    u0,
+    u_prior,
+    w_prior,
+    st,
+    log,
+    fmus=None,
+    only=None,
+    n_effect=0,
 ):
     """Each half of the system (``subsystems``) fitted alone, driven by the measured
     signals at its cut, on the parameters that act in it; returns the combined point
     in u (a start for the coupled fit; None when no half can run) and the simulations.
-    ``only``: fit just the half that owns this parameter (an effect's)."""
+    ``only``: fit just the half that owns this parameter (an effect's).  ``n_effect``:
+    the first ``n_effect`` of ``params`` are an effect's magnitudes and ``u0`` holds the
+    halves' calibration: a half that hosts them is fitted from that calibration with
+    the magnitudes spread over their ranges (``_effect_spread_lm``), not from a blind
+    hypercube."""
     subs, why = subsystems_for(scenario, list(data.measured.signals))
     if why:
         log(f"decoupled start: {why}")
@@ -390,16 +408,21 @@ def _decoupled_fit(
             continue
         mine = [params[j] for j in idx]
         fixed = {v: p.from_u(x) for j, ((v, p), x) in enumerate(zip(params, u)) if j not in idx}
-        res = _multistart_lm(
-            pool.runner(mine, fixed=fixed, fmus=fmus, half=sub.name),
-            u[idx],
-            u_prior[idx],
-            w_prior[idx],
-            st.decoupled_iterations,
-            scan=True,
-            n_starts=st.decoupled_starts,
-            lm_starts=st.decoupled_lm_starts,
-        )
+        run_many = pool.runner(mine, fixed=fixed, fmus=fmus, half=sub.name)
+        magnitudes = [i for i, j in enumerate(idx) if j < n_effect]
+        if magnitudes:
+            res = _effect_spread_lm(run_many, u[idx], u_prior[idx], w_prior[idx], magnitudes, st)
+        else:
+            res = _multistart_lm(
+                run_many,
+                u[idx],
+                u_prior[idx],
+                w_prior[idx],
+                st.decoupled_iterations,
+                scan=True,
+                n_starts=st.decoupled_starts,
+                lm_starts=st.decoupled_lm_starts,
+            )
         runs += res.runs
         u[idx] = res.u
         fitted = True
@@ -409,6 +432,38 @@ def _decoupled_fit(
             f"({res.runs} simulations)"
         )
     return (u if fitted else None), runs
+
+
+def _effect_spread_lm(run_many, u0, u_prior, w_prior, magnitudes, st):
+    """The best LM fit from ``u0`` and from ``st.decoupled_effect_starts`` copies of it
+    whose ``magnitudes`` entries are spread over their ranges (a centred Latin hypercube
+    in u).  A delay makes the cost multimodal along the effect's magnitude: on the blind
+    matrix's model/drive_delay seed 1 the drive half reached rss/N 4.5-6.8 from four of
+    five magnitudes spread this way from its calibration (the plant's own drive: 5.0),
+    where 256 blind starts over all 14 parameters stopped at 121-427 (four seeds of the
+    hypercube) and the starting cost did not tell the good starts apart."""
+    from .calibrate import penalised_cost as _cost
+
+    n, k = st.decoupled_effect_starts, len(magnitudes)
+    rng = np.random.default_rng(0)
+    grid = (np.arange(n)[:, None] + 0.5 + np.zeros((n, k))) / n
+    for j in range(1, k):
+        grid[:, j] = grid[rng.permutation(n), j]
+    starts = [np.asarray(u0, float)]
+    for g in grid:
+        u = starts[0].copy()
+        u[magnitudes] = g
+        starts.append(u)
+    best, runs = None, 0
+    for u in starts:
+        r_ = lm_fit(run_many, u, u_prior, w_prior, st.decoupled_iterations)
+        runs += r_.runs
+        if best is None or _cost(r_.r, r_.u, u_prior, w_prior) < _cost(
+            best.r, best.u, u_prior, w_prior
+        ):
+            best = r_
+    best.runs = runs
+    return best
 
 
 def _multistart_lm(
@@ -1412,6 +1467,7 @@ def _global_joint(ctx, f, cand, st, data, scenario, log, effect_start=None):
             fmus=f["fmus"],
             # the half that hosts the effect(s); both halves for a pair across the cut
             only=ps[0][0] if len({EFFECTS[e].host for e in f["effects"]}) == 1 else None,
+            n_effect=k,
         )
         if u_dec is not None:
             dec.append(u_dec)
