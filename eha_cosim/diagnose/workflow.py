@@ -496,7 +496,11 @@ def _multistart_lm(
         runs += n
         starts = [(u_s, out_s)]
     if n_starts:
-        for _, u, out in space_filling_starts(run_many, len(u0), n_starts, u_prior, w_prior):
+        # enough of the hypercube's best for ``lm_starts`` LM fits beside the scan's
+        keep = max(2, lm_starts - 1)
+        for _, u, out in space_filling_starts(
+            run_many, len(u0), n_starts, u_prior, w_prior, keep=keep
+        ):
             starts.append((u, out))
         runs += n_starts
     extra_starts = [np.asarray(u, float) for u in extra_starts]
