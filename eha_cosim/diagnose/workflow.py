@@ -394,9 +394,9 @@ def _decoupled_fit(
     in u (a start for the coupled fit; None when no half can run) and the simulations.
     ``only``: fit just the half that owns this parameter (an effect's).  ``n_effect``:
     the first ``n_effect`` of ``params`` are an effect's magnitudes and ``u0`` holds the
-    halves' calibration: a half that hosts them is fitted from that calibration with
-    the magnitudes spread over their ranges (``_effect_spread_lm``), not from a blind
-    hypercube."""
+    halves' calibration: a half that hosts them is also fitted from that calibration
+    with the magnitudes spread over their ranges (``_effect_spread_lm``), and the
+    better of that and the blind multi-start is kept."""
     subs, why = subsystems_for(scenario, list(data.measured.signals))
     if why:
         log(f"decoupled start: {why}")
@@ -409,20 +409,26 @@ def _decoupled_fit(
         mine = [params[j] for j in idx]
         fixed = {v: p.from_u(x) for j, ((v, p), x) in enumerate(zip(params, u)) if j not in idx}
         run_many = pool.runner(mine, fixed=fixed, fmus=fmus, half=sub.name)
+        res = _multistart_lm(
+            run_many,
+            u[idx],
+            u_prior[idx],
+            w_prior[idx],
+            st.decoupled_iterations,
+            scan=True,
+            n_starts=st.decoupled_starts,
+            lm_starts=st.decoupled_lm_starts,
+        )
         magnitudes = [i for i, j in enumerate(idx) if j < n_effect]
         if magnitudes:
-            res = _effect_spread_lm(run_many, u[idx], u_prior[idx], w_prior[idx], magnitudes, st)
-        else:
-            res = _multistart_lm(
-                run_many,
-                u[idx],
-                u_prior[idx],
-                w_prior[idx],
-                st.decoupled_iterations,
-                scan=True,
-                n_starts=st.decoupled_starts,
-                lm_starts=st.decoupled_lm_starts,
-            )
+            # and from the calibration with the magnitudes spread: the better of both
+            spread = _effect_spread_lm(run_many, u[idx], u_prior[idx], w_prior[idx], magnitudes, st)
+            runs_both = res.runs + spread.runs
+            if _penalised(spread, u_prior[idx], w_prior[idx]) < _penalised(
+                res, u_prior[idx], w_prior[idx]
+            ):
+                res = spread
+            res.runs = runs_both
         runs += res.runs
         u[idx] = res.u
         fitted = True
