@@ -57,7 +57,11 @@ class Settings:
     joint_iterations: int = 5  # ... of effect + the whole uncertain set
     # the leading candidates refitted from many starts (a strong effect distorts the
     # calibration it is first fitted on), and each joint point recalibrated without it
-    global_top: int = 2
+    # 3: the screening's two and the coupled ranking's best beside them (with 2 that best
+    # replaced the screening's second: on the blind matrix's model/torque_limit seed 0 the
+    # leak, significant in the coupled ranking, took the torque limit's place, and the
+    # limit (its drive half then rss/N 4.66 against 1.8e4 with the delay) never got its fit)
+    global_top: int = 3
     global_starts: int = 48  # Latin hypercube over the effect's and the set's ranges
     global_iterations: int = 5
     recheck_iterations: int = 3
