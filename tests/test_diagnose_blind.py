@@ -63,8 +63,12 @@ def test_reduced_matrix_covers_every_kind(rows):
 #: the full matrix at 5a425f5 (256 starts per decoupled half; seed 0 did not change):
 #: - rig/pump_low_speed_leakage: right;
 #: - model/none: no false alarm any more (the recalibration without drive_delay starts
-#:   from the delay folded into tau_mech), but "unexplained", not "nothing missing": the
-#:   calibration stops at x rss/N 3.2 where the plant's own parameters give ~1;
+#:   from the delay folded into tau_mech); "unexplained" at 5a425f5 (the calibration
+#:   stopped at x rss/N 3.2 where the plant's own parameters give ~1), "nothing missing"
+#:   in the full matrix at fb105d8 (calibrated rss/N x 0.62, w 0.34, p_a 0.58, p_b 0.52,
+#:   p_acc 0.98): the torque limit's drive half, fitted also from the calibration with
+#:   the limit's magnitude spread (6236914), reached rss/N 0.52, and recalibrated
+#:   without the limit from that joint point the calibration fell to rss/N 0.607;
 #: - rig/relief_leak: still cylinder_leakage (a wrong name: both drain chamber A in
 #:   proportion to its pressure; the accumulator outlet's pressure, now compared, does
 #:   not tell them apart in this closed circuit);
@@ -76,7 +80,7 @@ def test_reduced_matrix_covers_every_kind(rows):
 DECLARED_OUTCOMES = {
     ("model/entrained_air", 0): "unexplained",
     ("rig/pump_low_speed_leakage", 0): "right",
-    ("model/none", 0): "unexplained",
+    ("model/none", 0): "nothing_missing",
     ("rig/relief_leak", 0): "wrong",
 }
 
