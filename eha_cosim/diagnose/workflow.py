@@ -452,11 +452,9 @@ def _effect_spread_lm(run_many, u0, u_prior, w_prior, magnitudes, st):
     five magnitudes spread this way from its calibration (the plant's own drive: 5.0),
     where 256 blind starts over all 14 parameters stopped at 121-427 (four seeds of the
     hypercube) and the starting cost did not tell the good starts apart."""
-    from .calibrate import penalised_cost as _cost
-
     n, k = st.decoupled_effect_starts, len(magnitudes)
     rng = np.random.default_rng(0)
-    grid = (np.arange(n)[:, None] + 0.5 + np.zeros((n, k))) / n
+    grid = np.tile((np.arange(n)[:, None] + 0.5) / n, (1, k))
     for j in range(1, k):
         grid[:, j] = grid[rng.permutation(n), j]
     starts = [np.asarray(u0, float)]
@@ -468,9 +466,7 @@ def _effect_spread_lm(run_many, u0, u_prior, w_prior, magnitudes, st):
     for u in starts:
         r_ = lm_fit(run_many, u, u_prior, w_prior, st.decoupled_iterations)
         runs += r_.runs
-        if best is None or _cost(r_.r, r_.u, u_prior, w_prior) < _cost(
-            best.r, best.u, u_prior, w_prior
-        ):
+        if best is None or _penalised(r_, u_prior, w_prior) < _penalised(best, u_prior, w_prior):
             best = r_
     best.runs = runs
     return best
