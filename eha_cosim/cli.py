@@ -158,19 +158,20 @@ def _input_file(args):
 
 
 def main(argv=None):
-    import signal
-
     from . import paths
 
     words = sys.argv[1:] if argv is None else list(argv)
     parser = make_parser(_command_of(words))
     args = parser.parse_args(words)
-    previous_project = paths.explicit_project()
-    if args.project:
-        paths.set_project(args.project)
-    elif _input_file(args) is not None:
-        # every module of this command asks current_project(): the input file's project
-        paths.set_project(paths.find_project(_input_file(args)).root)
+    # every module of this command asks current_project(): --project, else the input
+    # file's project
+    with paths.project_of(_input_file(args), args.project):
+        return _dispatch(args)
+
+
+def _dispatch(args):
+    import signal
+
     if args.command == "run" and str(args.scenario).lower().endswith((".ssp", ".ssd")):
         from .exchange.ssp import cmd_run_ssp  # an SSP archive runs through the SSP importer
 
@@ -197,7 +198,6 @@ def main(argv=None):
         print(f"error: {where}: {what}" if where else f"error: {what}", file=sys.stderr)
         return 1
     finally:
-        paths.set_project(previous_project)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 

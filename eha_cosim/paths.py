@@ -21,6 +21,7 @@ own files, and another command refuses to write there unless told to (``--overwr
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +33,7 @@ __all__ = [
     "set_project",
     "current_project",
     "explicit_project",
+    "project_of",
     "claim_output_dir",
     "output_owner",
 ]
@@ -94,6 +96,22 @@ def set_project(root: str | os.PathLike | None) -> None:
 def explicit_project() -> Path | None:
     """The root fixed by :func:`set_project`, or None."""
     return _explicit
+
+
+@contextmanager
+def project_of(start: str | os.PathLike | None, root: str | os.PathLike | None = None):
+    """Within the block, every module's :func:`current_project` is ``root``, else the
+    project of the input file ``start`` (else unchanged): one command's files all come
+    from one project, whatever the current directory.  The previous root is restored."""
+    previous = _explicit
+    if root is not None:
+        set_project(root)
+    elif start is not None:
+        set_project(find_project(start).root)
+    try:
+        yield current_project()
+    finally:
+        set_project(previous)
 
 
 def find_project(start: str | os.PathLike | None = None) -> Project:

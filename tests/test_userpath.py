@@ -188,6 +188,30 @@ def test_project_resolves_from_the_input_file_not_the_package(fmu_dir, tmp_path,
     assert paths.explicit_project() is None
 
 
+def test_diagnose_api_reads_the_scenarios_project_from_anywhere(fmu_dir, tmp_path, monkeypatch):
+    """The Python API, like the CLI, takes the uncertain-parameter table, FMUs and
+    catalogue of the scenario's project, not of the current directory (the table was
+    read from the cwd's sources: run from another checkout, another set was fitted)."""
+    from eha_cosim import paths
+    from eha_cosim.diagnose import workflow
+
+    proj = _project(tmp_path, fmu_dir)
+    other = tmp_path / "other"
+    (other / "modelica").mkdir(parents=True)
+    (other / "modelica" / "build_fmus.mos").write_text("")
+    monkeypatch.chdir(other)
+    monkeypatch.delenv("EHA_COSIM_PROJECT", raising=False)
+    seen = []
+    monkeypatch.setattr(workflow, "_diagnose", lambda *a: seen.append(paths.current_project().root))
+    workflow.diagnose(proj / "scenarios" / "short.yaml", ["m.csv"])
+    assert seen == [proj.resolve()]
+    assert paths.explicit_project() is None  # restored
+    with paths.project_of(proj / "scenarios" / "short.yaml", root=other):
+        assert paths.current_project().root == other.resolve()  # --project wins
+        workflow.diagnose(proj / "scenarios" / "short.yaml", ["m.csv"])
+    assert seen[-1] == other.resolve()
+
+
 # --- a fresh copy used from another directory -------------------------------------------------
 
 

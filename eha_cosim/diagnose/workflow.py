@@ -623,7 +623,15 @@ def diagnose(
 ) -> dict:
     """Run the whole workflow; writes ``out_dir``/report.json, report.md and plots and
     returns the report (a dict).  ``baseline``: a healthy recording of the same rig to
-    calibrate on first."""
+    calibrate on first.  The model (uncertain-parameter table, FMUs, catalogue) is the
+    scenario's project's, whatever the current directory."""
+    from ..paths import project_of
+
+    with project_of(scenario_path):
+        return _diagnose(scenario_path, measured_paths, out_dir, settings, log, baseline)
+
+
+def _diagnose(scenario_path, measured_paths, out_dir, settings, log, baseline) -> dict:
     from ..runner import load_scenario
     from .models import build_mos, catalogue_fmus, model_name, write_diagnosed_model
 
