@@ -21,6 +21,7 @@ own files, and another command refuses to write there unless told to (``--overwr
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -99,7 +100,9 @@ def explicit_project() -> Path | None:
 
 
 @contextmanager
-def project_of(start: str | os.PathLike | None, root: str | os.PathLike | None = None):
+def project_of(
+    start: str | os.PathLike | None, root: str | os.PathLike | None = None
+) -> Iterator[Project]:
     """Within the block, every module's :func:`current_project` is ``root``, else the
     project of the input file ``start`` (else unchanged): one command's files all come
     from one project, whatever the current directory.  The previous root is restored."""
