@@ -1054,15 +1054,22 @@ class _Plotter:
             return None
         jobs_r, jobs_w = os.pipe()
         names_r, names_w = os.pipe()
+        # an interrupt that lands inside fork's at-fork callbacks (logging's lock) is
+        # raised there and printed as "Exception ignored" with a traceback: held back
+        # over the fork, it arrives just after, where the run handles it
+        stops = {signal.SIGINT, signal.SIGTERM}
+        held = signal.pthread_sigmask(signal.SIG_BLOCK, stops)
         try:
             pid = os.fork()
         except OSError:
+            signal.pthread_sigmask(signal.SIG_SETMASK, held)
             for fd in (jobs_r, jobs_w, names_r, names_w):
                 os.close(fd)
             return None
         if pid == 0:  # the child: leaves without running any of the parent's exits
             code = 1
             try:
+                signal.pthread_sigmask(signal.SIG_SETMASK, held)
                 os.setpgid(0, 0)
                 # Ctrl-C reaches it through the run (close), as KeyboardInterrupt: its
                 # atomic writes clean up (a caller may have ignored SIGINT)
@@ -1073,6 +1080,7 @@ class _Plotter:
                 code = 0
             finally:
                 os._exit(code)
+        signal.pthread_sigmask(signal.SIG_SETMASK, held)
         try:
             os.setpgid(pid, pid)  # on both sides: whichever runs first
         except OSError:
