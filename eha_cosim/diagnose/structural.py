@@ -28,11 +28,13 @@ STRUCTURAL_FAULTS: dict[str, tuple[str, ...]] = {
     "Servomotor.Ki_w": ("speed_int",),
     "Servomotor.Kp_i": ("current_pi",),
     "Servomotor.Ki_i": ("current_int",),
+    "Servomotor.k_emf": ("current_pi",),
     "Servomotor.tau_el": ("delay",),
     "Servomotor.tau_mech": ("delay",),
     "Servomotor.I_max": ("current_limit",),
     "Servomotor.K_vm": ("motor",),
     "Hydraulics.eta_mech": ("pump_torque",),
+    "Hydraulics.eta_vol": ("pump_flow",),
     "Hydraulics.V_dead": ("chamber_a", "chamber_b"),
     "Hydraulics.beta": ("chamber_a", "chamber_b"),
     "Hydraulics.p_acc0": ("accumulator",),
@@ -54,12 +56,12 @@ STRUCTURAL_FAULTS: dict[str, tuple[str, ...]] = {
 #: physics equations: name -> unknowns (known signals are prefixed "z:")
 _EQUATIONS: dict[str, tuple[str, ...]] = {
     "controller": ("u", "x_load", "z:x_ref"),  # §3.6: u = Kp (x_ref - x)
-    "delay": ("w_cmd", "u"),  # §4.1.3: delayed command
+    "delay": ("w_cmd", "u"),  # §4.1.3: both drive delays on the command
     "speed_int": ("ds_w", "w_cmd", "w"),  # speed-loop integrator input
     "speed_pi": ("i_ref0", "w_cmd", "w", "s_w"),  # speed PI
     "current_limit": ("i_ref", "i_ref0"),  # current limit I_max
     "current_int": ("ds_i", "i_ref", "i"),
-    "current_pi": ("V", "i_ref", "i", "s_i"),
+    "current_pi": ("V", "i_ref", "i", "s_i", "w"),  # with the back-EMF feed-forward
     "winding": ("di", "V", "i", "w"),  # Eq. 3.13
     "motor": ("dw", "i", "T_p", "w"),  # Eq. 3.14, 3.15
     "pump_torque": ("T_p", "p_a", "p_b"),  # Eq. 3.16

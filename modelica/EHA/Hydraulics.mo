@@ -4,8 +4,10 @@ model Hydraulics "Gear pump, cylinder chambers, inner low-pressure circuit, reli
   // chamber A; all pressures are GAUGE pressures [Pa].
   //   pump (Eq. 3.3/3.4, port 1 = A, port 2 = B, written on port pressures so that
   //   the signs hold in all four quadrants):
-  //     Q_a = D w - K_ilp (p_a - p_b) - K_elp (p_a - p_cdr)   flow from the pump into A
-  //     Q_b = D w - K_ilp (p_a - p_b) + K_elp (p_b - p_cdr)   flow from B into the pump
+  //     Q_a = eta_vol D w - K_ilp (p_a - p_b) - K_elp (p_a - p_cdr)   flow from the pump into A
+  //     Q_b = eta_vol D w - K_ilp (p_a - p_b) + K_elp (p_b - p_cdr)   flow from B into the pump
+  //     eta_vol: the measured flows' deviation from the catalogue's (§4.1.2.3, ~1.4 %)
+  //     that Table 7's leakage does not hold; the torque acts on the catalogue D
   //     K_ilp = Table 7 (|w|, |p_a - p_b|), bilinear, clamped
   //   chambers (Eq. 3.5/3.6, volumes V_dead + A (x0 +- x), Eq. 3.12: no line losses):
   //     V_a/beta_a dp_a/dt =  Q_a + Q_cv_a - Q_rv - Q_ilc - A v
@@ -27,6 +29,9 @@ model Hydraulics "Gear pump, cylinder chambers, inner low-pressure circuit, reli
     annotation(__EHA_uncertain(lower = 1e-6, upper = 20e-6, scale = "log",
       reason = "unknown in the thesis: 1..20 ml per chamber (ports, manifold, pump; the swept volume is 12 ml per side)"));
   parameter Real V_min(unit = "m3", min = 0) = 4e-7 "chosen: lower bound of a chamber volume (guard only, reached only far beyond the end stops)";
+  parameter Real eta_vol(unit = "1", min = 0, max = 1.1) = 1 "displacement flow / catalogue displacement flow, beyond Table 7's leakage: chosen 1 (the thesis measured about 1.4 % deviation between catalogue and test flows, §4.1.2.3)"
+    annotation(__EHA_uncertain(lower = 0.97, upper = 1.03, scale = "linear",
+      reason = "the pump's delivered flow deviated about 1.4 % from the catalogue's in the thesis's tests (§4.1.2.3, Fig. 73), direction not stated: +-3 % covers it twice; a speed-dependent loss at low speed is the effect pump_low_speed_leakage"));
   parameter Real K_elp(unit = "m3/(s.Pa)") = 2.5e-13 "pump external leakage coefficient (§4.1.2.3)";
   parameter Real K_ilp_w[15](each unit = "rad/s") = {0, 5.236, 15.708, 20.944, 33.511, 41.889, 67.026, 100.541, 134.056, 167.571, 201.086, 234.601, 268.116, 301.631, 335.1459} "Table 7: pump speed grid";
   parameter Real K_ilp_dp[6](each unit = "Pa") = {0, 1.5e6, 7e6, 11.5e6, 16e6, 18e6} "Table 7: pressure-difference grid";
@@ -117,8 +122,8 @@ equation
   p_cdr = min(0.5*(p_a + p_b), (K_elp*(p_a + p_b) + k_cv*(p_acc + p_cv))/(2*K_elp + k_cv));
   Q_leak_ext = K_elp*(p_a - p_cdr) + K_elp*(p_b - p_cdr);
   // pump port flows, Eq. 3.3/3.4
-  Q_a = D*w - Q_leak_int - K_elp*(p_a - p_cdr);
-  Q_b = D*w - Q_leak_int + K_elp*(p_b - p_cdr);
+  Q_a = eta_vol*D*w - Q_leak_int - K_elp*(p_a - p_cdr);
+  Q_b = eta_vol*D*w - Q_leak_int + K_elp*(p_b - p_cdr);
   // inner circuit check valves accumulator -> lines, Eq. 3.9/3.10
   Q_cv_a = k_cv*max(p_acc - p_a - p_cv, 0);
   Q_cv_b = k_cv*max(p_acc - p_b - p_cv, 0);

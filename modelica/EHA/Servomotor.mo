@@ -2,27 +2,27 @@ within EHA;
 model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_cmd -> speed PI -> current PI -> motor"
   // Structure (thesis §3.3.5, Fig. 32; delays §4.1.3):
   //   w_cmd   = u_cmd*w_max/u_max                      analog command, +-10 V = +-3000 rpm
-  //   w_cmd_d = delay(w_cmd, tau_mech)                  mechanical delay 4 ms
+  //   w_cmd_d = delay(w_cmd, tau_el + tau_mech)         electrical 2 ms + mechanical 4 ms
   //   i_ref   = clamp(PI_w(w_cmd_d - w), +-I_max)       speed loop
-  //   i_ref_d = delay(i_ref, tau_el)                    electrical delay 2 ms
-  //   V       = clamp(PI_i(i_ref_d - i), +-V_supply)    current loop, 56 V bus
+  //   V       = clamp(PI_i(i_ref - i) + k_emf K_w w, +-V_supply)  current loop, 56 V bus
   //   L di/dt = V - R i - K_w w                         Eq. 3.13
   //   T_m     = K_t i                                   Eq. 3.14
   //   J dw/dt = T_m - K_vm w - T_load                   Eq. 3.15 / 3.16 (T_load = pump torque)
-  // The thesis places the delays "at the current output" and "at the speed output"
-  // and measured them as pure lags of the responses (2 ms current step in torque
-  // mode, 6 ms = 2 + 4 ms speed step).  Here they act on the references, i.e. as
-  // transport delays in the drive's signal path: the measured lags are reproduced,
-  // the 2 ms delay lies inside the speed loop (it limits its bandwidth, as in the
-  // drive), and neither delay sits in a feedback measurement (a 6 ms delay in the
-  // speed feedback would limit the speed loop to ~15 Hz, below the 35 Hz the thesis
-  // model matched).  The drive gains are unknown (a black box estimated in the thesis
-  // from an unloaded 3000 rpm step): the values below are a chosen, plausible tuning
-  // (current loop: pole-zero cancellation of L/R at 2000 rad/s; speed loop:
-  // Kp_w = J*200 rad/s/K_t, i.e. ~150-200 rad/s crossover with the reflected load,
-  // ~50 deg phase margin with the 2 ms delay, and a slow integral, Ti = 50 ms,
-  // so that a 3000 rpm step does not overshoot and the speed droops under load as
-  // in §4.3), to be identified.
+  // Where the delays sit: the thesis measured them as pure lags of the responses to a
+  // step of the drive's analog input (2 ms for a current step in torque mode, 6 ms =
+  // 2 + 4 ms for a speed step) and its Simulink model adds them at the current and speed
+  // outputs.  The one path the two measurements share is the analog input: in torque
+  // mode it is the current reference, in speed mode the speed reference, and a digital
+  // drive's current and speed loops run far faster than 2 ms.  Both delays therefore act
+  // on the analog command, as one transport delay of tau_el + tau_mech: the measured lags
+  // are reproduced and neither delay sits inside a loop or in a feedback measurement.
+  // (A 2 ms delay inside the speed loop reads the same on the steps but not under load
+  // at the current limit: docs/diagnose.md, "the independent rig's healthy mismatch".)
+  // The drive gains are unknown (a black box estimated in the thesis from an unloaded
+  // 3000 rpm step and a chirp, §4.1.3): the values below are identified on the thesis
+  // figures (eha-cosim identify, docs/identification.md).  The current loop cancels the
+  // winding pole (Ki_i/Kp_i = R/L) and feeds the back-EMF forward (k_emf, uncertain:
+  // whether and how fully the drive compensates it is not known).
   // The PI integrators use back-calculation anti-windup on the clamped output
   // (k_aw = 0 gives a plain PI with clamped output).
   //
@@ -42,30 +42,33 @@ model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_c
     annotation(__EHA_uncertain(lower = 1e-5, upper = 3e-3, scale = "log",
       reason = "unknown in the thesis (Eq. 3.15): 0.003..0.9 N.m at 3000 rpm, bounded by the small no-load current"));
   parameter Real V_supply(unit = "V", min = 0) = 56 "DC bus, clamp of the current-loop output (Table 2, Table 5)";
-  parameter Real I_max(unit = "A", min = 0) = 100 "drive current limit: chosen, ~ stall torque 18 N.m / K_t = 103 A (Table 5)"
-    annotation(__EHA_uncertain(lower = 80, upper = 110, scale = "linear",
-      reason = "drive current limit, not given: around the stall current 18 N.m / K_t = 103 A (Table 5); a limit well below 80 A is the effect torque_limit, not this spread"));
-  parameter Real tau_mech(unit = "s", min = 0) = 4e-3 "mechanical delay (§4.1.3)"
+  parameter Real I_max(unit = "A", min = 0) = 49.61 "identified (eha-cosim identify, docs/identification.md), was 70; drive current limit: chosen, between the drive's nominal 40 A (§3.5) and the motor's stall current 18 N.m / K_t = 103 A (Table 5)"
+    annotation(__EHA_uncertain(lower = 40, upper = 110, scale = "linear",
+      reason = "drive current limit, not given: the Bamobil-D3 drive is rated 40 A nominal (§3.5), its peak limit is not stated; the motor's stall current 18 N.m / K_t = 103 A (Table 5) bounds it above; a limit below the drive's rating is the effect torque_limit, not this spread"));
+  parameter Real tau_mech(unit = "s", min = 0) = 4e-3 "mechanical delay, on the analog command (§4.1.3)"
     annotation(__EHA_uncertain(lower = 3e-3, upper = 5e-3, scale = "linear",
       reason = "mechanical delay 4 ms read as a pure lag off a measured speed step (§4.1.3), ~1 ms reading resolution; an extra delay beyond this spread is the effect drive_delay"));
-  parameter Real tau_el(unit = "s", min = 0) = 2e-3 "electrical delay (§4.1.3)"
+  parameter Real tau_el(unit = "s", min = 0) = 2e-3 "electrical delay, on the analog command (§4.1.3)"
     annotation(__EHA_uncertain(lower = 1.5e-3, upper = 2.5e-3, scale = "linear",
       reason = "electrical delay 2 ms read as a pure lag off a measured current step (§4.1.3); an extra delay beyond this spread is the effect drive_delay"));
-  parameter Real Kp_w(unit = "A.s/rad", min = 0) = 0.6312 "identified (eha-cosim identify, docs/identification.md), was 0.575; speed-loop proportional gain: chosen, J*200 rad/s/K_t (unknown in thesis, §4.1.3)"
+  parameter Real Kp_w(unit = "A.s/rad", min = 0) = 0.4537 "identified (eha-cosim identify, docs/identification.md), was 0.575; speed-loop proportional gain: chosen, J*200 rad/s/K_t (unknown in thesis, §4.1.3)"
     annotation(__EHA_uncertain(lower = 0.1, upper = 2.0, scale = "log",
       reason = "speed-loop P gain of a black-box drive (§4.1.3): J x (40..800 rad/s)/K_t, crossover well below the 2 ms delay limit"));
-  parameter Real Ki_w(unit = "A/rad", min = 0) = 11.1 "identified (eha-cosim identify, docs/identification.md), was 11.5; speed-loop integral gain: chosen, Kp_w/Ti with Ti = 50 ms (unknown in thesis, §4.1.3; a slow integral reproduces the speed droop under load of §4.3)"
+  parameter Real Ki_w(unit = "A/rad", min = 0) = 10.66 "identified (eha-cosim identify, docs/identification.md), was 11.5; speed-loop integral gain: chosen, Kp_w/Ti with Ti = 50 ms (unknown in thesis, §4.1.3; a slow integral reproduces the speed droop under load of §4.3)"
     annotation(__EHA_uncertain(lower = 1.0, upper = 100.0, scale = "log",
       reason = "speed-loop I gain of a black-box drive (§4.1.3): Ti = Kp_w/Ki_w between ~5 ms and ~1 s"));
-  parameter Real k_aw_w(unit = "1/s", min = 0) = 200 "speed-loop anti-windup back-calculation gain: chosen, 10/Ti (0 = none)"
+  parameter Real k_aw_w(unit = "1/s", min = 0) = 165.3 "identified (eha-cosim identify, docs/identification.md), was 200; speed-loop anti-windup back-calculation gain: chosen, 10/Ti (0 = none)"
     annotation(__EHA_uncertain(lower = 10.0, upper = 2000.0, scale = "log",
       reason = "speed-loop anti-windup gain, unknown: 10..2000 1/s (how fast the integrator unwinds at the current limit)"));
-  parameter Real Kp_i(unit = "V/A", min = 0) = 0.05398 "identified (eha-cosim identify, docs/identification.md), was 0.0696; current-loop proportional gain: chosen, L*2000 rad/s (unknown in thesis)"
-    annotation(__EHA_uncertain(lower = 0.017, upper = 0.35, scale = "log",
-      reason = "current-loop P gain of a black-box drive: L x (500..10000 rad/s)"));
-  parameter Real Ki_i(unit = "V/(A.s)", min = 0) = 54.29 "identified (eha-cosim identify, docs/identification.md), was 70; current-loop integral gain: chosen, R*2000 rad/s (cancels the L/R pole; unknown in thesis)"
-    annotation(__EHA_uncertain(lower = 17.5, upper = 350, scale = "log",
-      reason = "current-loop I gain of a black-box drive: R x (500..10000 rad/s), i.e. near pole-zero cancellation of L/R"));
+  parameter Real Kp_i(unit = "V/A", min = 0) = 0.3133 "identified (eha-cosim identify, docs/identification.md), was 0.0696; current-loop proportional gain: chosen, L*2000 rad/s (unknown in thesis)"
+    annotation(__EHA_uncertain(lower = 0.017, upper = 0.7, scale = "log",
+      reason = "current-loop P gain of a black-box drive: L x (500..20000 rad/s), a current-loop bandwidth up to ~3 kHz"));
+  parameter Real Ki_i(unit = "V/(A.s)", min = 0) = 315.1 "identified (eha-cosim identify, docs/identification.md), was 70; current-loop integral gain: chosen, R*2000 rad/s (cancels the L/R pole; unknown in thesis)"
+    annotation(__EHA_uncertain(lower = 17.5, upper = 700, scale = "log",
+      reason = "current-loop I gain of a black-box drive: R x (500..20000 rad/s), i.e. near pole-zero cancellation of L/R"));
+  parameter Real k_emf(unit = "1", min = 0, max = 1) = 1 "back-EMF feed-forward of the current loop: chosen 1, full compensation (the usual servo-drive design; the thesis's drive is a black box, §4.1.3)"
+    annotation(__EHA_uncertain(lower = 0, upper = 1, scale = "linear",
+      reason = "whether the black-box drive feeds the back-EMF K_w w forward into its current loop is not known (§4.1.3): 0 none .. 1 full"));
   parameter Real k_aw_i(unit = "1/s", min = 0) = 1000 "current-loop anti-windup back-calculation gain: chosen, 1/Ti = R/L (0 = none)"
     annotation(__EHA_uncertain(lower = 100, upper = 10000, scale = "log",
       reason = "current-loop anti-windup gain, unknown: 100..10000 1/s"));
@@ -84,12 +87,11 @@ model Servomotor "Speed-controlled servo drive + BLDC motor (Eq. 3.13-3.15): u_c
 
   Real w_cmd(unit = "rad/s") "speed command";
   Real w_cmd_e(unit = "rad/s") "speed command after the optional extra delay (effect drive_delay)";
-  Real w_cmd_d(unit = "rad/s") "speed command after the mechanical delay";
+  Real w_cmd_d(unit = "rad/s") "speed command after the electrical and mechanical delays";
   Real e_w(unit = "rad/s") "speed error";
   Real i_int(unit = "A", start = 0, fixed = true) "speed-loop integrator";
   Real i_ref_u(unit = "A") "unclamped current reference";
   Real i_ref(unit = "A") "current reference, clamped to +-I_lim";
-  Real i_ref_d(unit = "A") "current reference after the electrical delay";
   Real I_lim(unit = "A") "current limit in use";
   Real e_i(unit = "A") "current error";
   Real V_int(unit = "V", start = 0, fixed = true) "current-loop integrator";
@@ -102,7 +104,8 @@ equation
   else
     w_cmd_e = w_cmd;
   end if;
-  w_cmd_d = delay(w_cmd_e, tau_mech);
+  // both drive delays on the analog command (§4.1.3; see the structure above)
+  w_cmd_d = delay(w_cmd_e, tau_el + tau_mech);
   // speed loop
   I_lim = I_max*torque_limit_fraction;
   e_w = w_cmd_d - w;
@@ -115,9 +118,8 @@ equation
       (if (i_ref_u > I_lim and e_w > 0) or (i_ref_u < -I_lim and e_w < 0) then 0 else Ki_w*e_w)
     else Ki_w*e_w + k_aw_w*(i_ref - i_ref_u);
   // current loop
-  i_ref_d = delay(i_ref, tau_el);
-  e_i = i_ref_d - i;
-  V_u = Kp_i*e_i + V_int;
+  e_i = i_ref - i;
+  V_u = Kp_i*e_i + V_int + k_emf*K_w*w;
   V = min(max(V_u, -V_supply), V_supply);
   der(V_int) = Ki_i*e_i + k_aw_i*(V - V_u);
   // motor, Eq. 3.13-3.15
