@@ -21,13 +21,7 @@ checks:
      # drive's speed error at constant command (its gains are estimated, §4.1.3)
   - {name: ramp_slope, role: fitted, metric: slope, signal: x, window: [0.28 s, 0.37 s],
      near: 104 mm/s, tol: 5 %,
-     source: "thesis §4.2.1.1 (slopes match the measurement); 104 mm/s = 3/10 of 347 mm/s (Table 6)",
-     known_miss: {reason: "the drive's speed PI overshoots the 900 rpm command after each reversal (986 rpm at 0.30
-       s) and settles with its 57 ms integral time (921 rpm at 0.37 s), so the mean motor speed
-       over the slope window 0.28-0.37 s is 955 rpm, 6 % above 900 rpm, and the slope 110.5
-       mm/s (+6.2 %); the thesis: 'very close slope' (§4.2.1.1), read here as 104 mm/s within 5
-       %",
-       value: 110.5 mm/s, margin: 2 %}}
+     source: "thesis §4.2.1.1 (slopes match the measurement); 104 mm/s = 3/10 of 347 mm/s (Table 6)"}
      # 5 % (as first declared, before any model value; 9f60e10 widened it to 10 % after
      # seeing the model's value, undone here): the command scaling 3 V = 900 rpm is exact;
      # what remains is the pump's leakage (~1.4 %, §4.1.2) and the reading of a slope

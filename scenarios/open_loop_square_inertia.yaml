@@ -16,11 +16,7 @@ stop_time: 1 s
 record: [Hydraulics.F_hyd, LoadBench.F_fric]
 checks:
   - {name: motor_speed_3V, role: read-back, metric: value_at, signal: Servomotor.w, time: 0.37 s,
-     near: 900 rpm, tol: 3 %, source: "thesis §4.2.1.1 (3 V = 900 rpm; ±10 V = ±3000 rpm, §3.2)",
-     known_miss: {reason: "with the inertia the identified drive's speed integral (Kp_w = 0.63 A.s/rad, Ki_w = 11.1
-       A/rad, Ti = 57 ms) is still about 3.5 % above 900 rpm 120 ms after the reversal (the
-       actuator alone: about 2.3 %)",
-       value: 931.6 rpm, margin: 2 %}}
+     near: 900 rpm, tol: 3 %, source: "thesis §4.2.1.1 (3 V = 900 rpm; ±10 V = ±3000 rpm, §3.2)"}
      # at the end of a half period, when the drive's speed loop has settled; 3 %: the
      # drive's speed error at constant command (its gains are estimated, §4.1.3)
   - {name: ramp_slope, role: held-out, metric: slope, signal: x, window: [0.28 s, 0.37 s],

@@ -18,17 +18,18 @@ checks:
   - {name: motor_speed, role: read-back, metric: value_at, signal: Servomotor.w, time: 0.5595 s,
      near: 3000 rpm, tol: 3 %, source: "thesis §4.2.1.1 (10 V = 3000 rpm; ±10 V = ±3000 rpm, §3.2)",
      known_miss: {reason: "as open_loop_square_alone_10V::motor_speed (back-calculation anti-windup, not a voltage,
-       current or speed limit): 2050 rpm at the end of the half period; with clamping
-       (Servomotor.aw_clamp_w = 1) the same drive reaches 2962 rpm here",
-       value: 2050 rpm, margin: 2 %}}
+       current or speed limit): 2123 rpm at the end of the half period (2050 rpm with the
+       drive before 2026-12-24)",
+       value: 2123 rpm, margin: 2 %}}
      # at the end of the third positive half period, when the drive's speed loop has settled
   - {name: ramp_slope, role: held-out, metric: slope, signal: x, window: [0.5312 s, 0.5595 s],
      near: 347.0 mm/s, tol: 5 %,
      source: "thesis §4.2.1.1 (slopes match the measurement); 10/10 of 347 mm/s (Table 6)",
-     known_miss: {reason: "the drive reaches only 2050 rpm in the half period (see motor_speed: back-calculation
-       anti-windup; with clamping, Servomotor.aw_clamp_w = 1, the slope is 260 mm/s, the
-       inertia's acceleration then limits it)",
-       value: 185.1 mm/s, margin: 2 %}}
+     known_miss: {reason: "the drive reaches only 2123 rpm in the half period (see motor_speed: back-calculation
+       anti-windup); the slope window starts while the inertia still accelerates at the
+       current limit, which the identification of 2026-12-24 set to 49.6 A (was 100 A: the
+       slope was 185 mm/s)",
+       value: 175 mm/s, margin: 2 %}}
      # 5 %, as for the 3 V slope (open_loop_square_alone): the command scaling is exact; the
      # pump's leakage (~1.4 %) and the reading of a ~22 mm ramp from the plot remain (was
      # 10 %, set with the check; a miss either way)

@@ -16,12 +16,7 @@ stop_time: 1 s
 record: [Hydraulics.F_hyd, LoadBench.F_fric]
 checks:
   - {name: motor_speed, role: read-back, metric: value_at, signal: Servomotor.w, time: 0.6220 s,
-     near: 300 rpm, tol: 3 %, source: "thesis §4.2.1.1 (1 V = 300 rpm; ±10 V = ±3000 rpm, §3.2)",
-     known_miss: {reason: "at 1 V (300 rpm) the drive model's speed PI (identified Kp_w = 0.63 A.s/rad, Ki_w = 11.1
-       A/rad, Ti = 57 ms) is still 4-5 % above the command 120 ms after the reversal (the
-       integrator charged during the reversal decays with Ti); the identification fits the 3 V
-       and full-speed figures",
-       value: 314.6 rpm, margin: 2 %}}
+     near: 300 rpm, tol: 3 %, source: "thesis §4.2.1.1 (1 V = 300 rpm; ±10 V = ±3000 rpm, §3.2)"}
      # at the end of the third positive half period, when the drive's speed loop has settled
   - {name: ramp_slope, role: held-out, metric: slope, signal: x, window: [0.5625 s, 0.6220 s],
      near: 34.7 mm/s, tol: 10 %,

@@ -26,12 +26,6 @@ checks:
      metric: peak_region_speed, signal: LoadBench.x, speed: Servomotor.w, level: 95 %, min: 300 mm/s,
      source: "Table 2 (no-load velocity 300 mm/s)"}
   - {name: max_velocity, role: read-back, metric: peak_speed, signal: LoadBench.v, near: 347 mm/s, tol: 5 %,
-     source: "Table 6 (max cylinder velocity 347 mm/s = D x 3000 rpm / A)",
-     known_miss: {reason: "the drive's back-calculation anti-windup winds the speed integrator down during the
-       current-limited acceleration (see open_loop_square_alone_10V::motor_speed), so the speed
-       peaks at about 2840 rpm (328 mm/s) before the move ends; with clamping
-       (Servomotor.aw_clamp_w = 1) max |v| is 361 mm/s, above the 347 mm/s 3000 rpm give, an
-       overshoot of the drive; the thesis gives no measured peak speed for the actuator alone",
-       value: 328.3 mm/s, margin: 2 %}}
+     source: "Table 6 (max cylinder velocity 347 mm/s = D x 3000 rpm / A)"}
      # 5 %: the speed command saturates at 3000 rpm; what remains is the pump's leakage
      # (~1.4 % at full speed, §4.1.2) and the drive's speed error at full command

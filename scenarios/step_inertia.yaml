@@ -23,14 +23,7 @@ checks:
      # speed saturation (3000 rpm), which the model reproduces to ~1 %
   - {name: peak_speed, role: fitted,
      metric: peak_region_speed, signal: LoadBench.x, speed: Servomotor.w, level: 95 %, near: 336 mm/s, tol: 3 %,
-     source: "thesis §4.2.2.2, Fig. 85-86 (336 mm/s: the average cylinder speed over the peak-speed region of the servomotor)",
-     known_miss: {reason: "averaged as the thesis averages (the cylinder's displacement over the drive's peak-speed
-       region, motor within 95 % of its peak), the model gives 325.5 mm/s, 3.1 % below 336
-       mm/s; the identification fitted max |v| (332 mm/s) to this figure, not the thesis's
-       average. The drive peaks at 2871 rpm, not 3000: its back-calculation anti-windup winds
-       the speed integrator down during the current-limited acceleration (see
-       open_loop_square_alone_10V)",
-       value: 325.5 mm/s, margin: 2 %}}
+     source: "thesis §4.2.2.2, Fig. 85-86 (336 mm/s: the average cylinder speed over the peak-speed region of the servomotor)"}
      # like for like: the thesis's average over the servomotor's peak-speed region (motor
      # speed within 95 % of its peak), not max |v|
      # 3 % (issue 4): the speed at saturation is set by D x 3000 rpm / A = 347 mm/s less the

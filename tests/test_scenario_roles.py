@@ -199,5 +199,6 @@ def test_report_without_write_leaves_docs_alone(fmu_dir, tmp_path, monkeypatch):
     assert {p.name for p in written} == {"validation.md", "modelica-sanity.md"}
     text = (tmp_path / "rep" / "validation.md").read_text()
     assert "**Held-out measured figures met: 1 / 2**" in text  # sse met, settling not
-    assert "| fitted | 1 | 2 |" in text and "`step_inertia::peak_speed`" in text
+    # rise and peak speed both met (peak speed since the drive of 2026-12-24)
+    assert "| fitted | 2 | 2 |" in text and "`step_inertia::peak_speed`" in text
     assert "| `step_inertia` |" in (tmp_path / "rep" / "modelica-sanity.md").read_text()
