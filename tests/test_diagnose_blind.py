@@ -58,30 +58,24 @@ def test_reduced_matrix_covers_every_kind(rows):
         assert (rep["missing_effect"] is None) == (rep["verdict_kind"] != "effect")
 
 
-#: measured when the miss was declared (2026-12-19, commit a1376ca; deterministic: the
-#: budget is sized from a reference cost, not from the machine's load), and the same in
-#: the full matrix at 5a425f5 (256 starts per decoupled half; seed 0 did not change):
+#: measured when the drive model changed (2026-12-24: both delays on the command, the
+#: back-EMF feed-forward k_emf and the pump's eta_vol uncertain, 22 parameters; the
+#: outcomes are deterministic: the budget is sized from a reference cost, not from the
+#: machine's load); before it (2026-12-19 to 2026-12-24, commits a1376ca..7852281) the
+#: four were unexplained / right / nothing_missing / wrong:
+#: - model/entrained_air: "wrong", the air and friction_asymmetric named together (was
+#:   "unexplained": the coupled fit from the decoupled start with the air stopped short);
 #: - rig/pump_low_speed_leakage: right;
-#: - model/none: no false alarm any more (the recalibration without drive_delay starts
-#:   from the delay folded into tau_mech); "unexplained" at 5a425f5 (the calibration
-#:   stopped at x rss/N 3.2 where the plant's own parameters give ~1), "nothing missing"
-#:   in the full matrix at fb105d8 (calibrated rss/N x 0.62, w 0.34, p_a 0.58, p_b 0.52,
-#:   p_acc 0.98): the torque limit's drive half, fitted also from the calibration with
-#:   the limit's magnitude spread (6236914), reached rss/N 0.52, and recalibrated
-#:   without the limit from that joint point the calibration fell to rss/N 0.607;
-#: - rig/relief_leak: still cylinder_leakage (a wrong name: both drain chamber A in
-#:   proportion to its pressure; the accumulator outlet's pressure, now compared, does
-#:   not tell them apart in this closed circuit);
-#: - model/entrained_air: "unexplained" (it was right before the accumulator outlet's
-#:   pressure was compared: the extra, nearly white channel changes the residual's
-#:   correlation, hence the prior's weight N/N_eff, and the coupled fit from the
-#:   decoupled start with the air stops at rss/N 153 instead of 3.8; with the p_acc
-#:   column removed from the same file the air is named, closing 86 %).
+#: - model/none: "unexplained" (was "nothing missing"): 22 parameters are harder to fit
+#:   than 20 (the pump flow factor alone did the same in a trial: x rss/N 0.62 -> 8.44);
+#: - rig/relief_leak: "unexplained", the right kind for an out-of-catalogue effect (was
+#:   cylinder_leakage, a wrong name: on the new drive the leak no longer closes enough of
+#:   the rig's residual to be named).
 DECLARED_OUTCOMES = {
-    ("model/entrained_air", 0): "unexplained",
+    ("model/entrained_air", 0): "wrong",
     ("rig/pump_low_speed_leakage", 0): "right",
-    ("model/none", 0): "nothing_missing",
-    ("rig/relief_leak", 0): "wrong",
+    ("model/none", 0): "unexplained",
+    ("rig/relief_leak", 0): "unexplained",
 }
 
 
@@ -89,8 +83,8 @@ DECLARED_OUTCOMES = {
     strict=True,
     raises=AssertionError,
     reason="declared miss: right names 1/2 = 50 % (target >= 90 %), wrong names 1/4 = 25 % "
-    "(<= 5 %), 'unexplained' out of catalogue 0/1 (>= 80 %); false alarms 0/1 meets its "
-    "target; issue 11 stays open",
+    "(<= 5 %); false alarms 0/1 and 'unexplained' out of catalogue 1/1 meet their targets; "
+    "issue 11 stays open",
 )
 def test_reduced_matrix_rates(rows):
     rt = rates(rows)
@@ -105,9 +99,11 @@ def test_reduced_matrix_rates(rows):
 def test_reduced_matrix_as_declared(rows):
     """The miss above is pinned case by case: each case's outcome is the declared one
     (a change either way, better or worse, fails until the declaration is updated), and
-    the rate that meets its target (no false alarm) is asserted as a requirement."""
+    the rates that meet their targets (no false alarm, the out-of-catalogue effect
+    unexplained) are asserted as requirements."""
     got = {(r["truth"]["cell"], r["truth"]["seed"]): r["outcome"] for r in rows}
     assert got == DECLARED_OUTCOMES
     rt = rates(rows)
     assert rt["n_visible"] >= 2, rt
     assert rt["false_alarms_effect_free"] <= 0.10, rt  # requirement (issue 11 §4)
+    assert rt["unexplained_out_of_catalogue"] >= 0.8, rt  # requirement (issue 11 §4)

@@ -244,7 +244,7 @@ EFFECTS: dict[str, Effect] = {
             (_p("torque_limit_fraction", 1.0, 0.05, 1.0, starts=(0.3, 0.7)),),
             physics="motor current / torque saturation below nominal",
             synth_default={"torque_limit_fraction": 0.3},
-            synth_range={"torque_limit_fraction": (0.2, 0.4)},
+            synth_range={"torque_limit_fraction": (0.25, 0.35)},
             magnitude="torque_limit_fraction",
             absorbed=_limit_into_i_max,
         ),
