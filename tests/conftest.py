@@ -1,5 +1,6 @@
 """Shared fixtures: the FMUs built from modelica/ by the project's own .mos script."""
 
+import os
 from pathlib import Path
 
 import pytest
@@ -12,6 +13,19 @@ collect_ignore_glob = ["bad_inputs/*"]
 FMU_DIR = ROOT / "fmus"
 COMPONENTS = ["Controller", "Servomotor", "Hydraulics", "LoadBench"]
 SYSTEMS = ["ClosedLoop", "OpenLoop"]
+
+
+@pytest.fixture(autouse=True)
+def _working_directory_kept():
+    """A test that leaves the working directory changed fails itself, and the directory
+    is put back: otherwise every later test that resolves a relative path fails instead
+    (fmpy changes it while it loads an FMU's library, not safely across threads)."""
+    before = os.getcwd()
+    yield
+    after = os.getcwd()
+    if after != before:
+        os.chdir(before)
+        pytest.fail(f"the test left the working directory changed: {before} -> {after}")
 
 
 @pytest.fixture(scope="session")

@@ -426,15 +426,19 @@ def test_two_instances_independent(chamber_unzipped):
         b.getReal(vrs)
     assert np.array_equal(np.array(ra), ref)
     assert b.getReal([m.vr["p_c"]])[0] != ra[-1][0]
-    # parallel threads give the same results as sequential runs
+    # parallel threads give the same results as sequential runs.  The instances are made
+    # here, one after the other: fmpy's constructor changes the process's working
+    # directory while it loads the library, so two made at once in threads can leave it
+    # in the FMU's binaries folder (it did, on a CI run: every later test that resolves a
+    # relative path failed)
     res = {}
+    slaves = {f"t{i}": make_slave(m, unz, f"t{i}") for i in range(2)}
 
     def job(key):
-        s = make_slave(m, unz, key)
-        res[key] = run(s, m, 40)
-        s.freeInstance()
+        res[key] = run(slaves[key], m, 40)
+        slaves[key].freeInstance()
 
-    th = [threading.Thread(target=job, args=(f"t{i}",)) for i in range(2)]
+    th = [threading.Thread(target=job, args=(key,)) for key in slaves]
     [t.start() for t in th]
     [t.join() for t in th]
     assert np.array_equal(res["t0"], ref) and np.array_equal(res["t1"], ref)
