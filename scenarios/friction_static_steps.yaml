@@ -108,11 +108,11 @@ checks:
      source: "thesis §4.1.1 (speed steps 1-10 V = 0.034-0.346 m/s)",
      known_miss: {reason: "each 10 V step lasts 86 ms (30 mm); the drive model's back-calculation anti-windup winds
        the speed integrator down while the current is limited during the acceleration, and the
-       speed then recovers with the 57 ms integral time, so the mean over the second half of
-       the step is 313 mm/s, 10 % below D x 3000 rpm / A; with clamping (Servomotor.aw_clamp_w
-       = 1) it is 364 mm/s, the drive then overshoots 3000 rpm (see
-       open_loop_square_alone_10V::motor_speed)",
-       value: 313.3 mm/s, margin: 2 %}}
+       speed then recovers with the 43 ms integral time, so the mean over the second half of
+       the step is 319 mm/s, 8 % below D x 3000 rpm / A (313 mm/s with the drive before
+       2026-12-24); with clamping (Servomotor.aw_clamp_w = 1) the drive overshoots 3000 rpm
+       (see open_loop_square_alone_10V::motor_speed)",
+       value: 319 mm/s, margin: 2 %}}
   - {name: friction_10V_rev, role: held-out, metric: mean, signal: Hydraulics.F_hyd, window: [5.4213 s, 5.4602 s],
      near: -10.6 N, tol: 10 %,
      source: "thesis §4.1.1, Fig. 59 (static friction, reverse mean 10.6 N)",

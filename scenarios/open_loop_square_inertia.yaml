@@ -22,12 +22,12 @@ checks:
   - {name: ramp_slope, role: held-out, metric: slope, signal: x, window: [0.28 s, 0.37 s],
      near: 104 mm/s, tol: 5 %,
      source: "thesis §4.2.1.1 (slopes match the measurement); 104 mm/s = 3/10 of 347 mm/s (Table 6)",
-     known_miss: {reason: "as for the actuator alone, more so with the inertia: the drive's speed overshoots 900
-       rpm after each reversal (1016 rpm at 0.30 s) and settles with its 57 ms integral time,
-       so the mean motor speed over the slope window 0.28-0.37 s is 974 rpm, 8 % above 900 rpm,
-       and the slope 113.4 mm/s (+9.1 %); the thesis: the slopes match, the load pressure
-       differs where it peaks (§4.2.1.1, Fig. 81-82)",
-       value: 113.4 mm/s, margin: 2 %}}
+     known_miss: {reason: "with the inertia the drive's speed overshoots 900 rpm after each reversal and settles
+       with its 43 ms integral time, so the mean motor speed over the slope window 0.28-0.37 s
+       lies above 900 rpm and the slope is 110 mm/s (+6 %; 113.4 mm/s with the drive before
+       2026-12-24; the actuator alone now meets its 5 %); the thesis: the slopes match, the
+       load pressure differs where it peaks (§4.2.1.1, Fig. 81-82)",
+       value: 110 mm/s, margin: 2 %}}
      # 5 % (as first declared, before any model value; 9f60e10 widened it to 10 % after
      # seeing the model's value, undone here): the command scaling 3 V = 900 rpm is exact;
      # what remains is the pump's leakage (~1.4 %, §4.1.2) and the reading of a slope

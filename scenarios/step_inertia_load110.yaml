@@ -48,13 +48,13 @@ checks:
      window: [0.5 s, end], near: 288 mm/s, tol: 5 %,
      source: "thesis §4.3, Fig. 90-91 (288 mm/s: the average cylinder speed over the peak-speed region of the servomotor)",
      known_miss: {reason: "averaged as the thesis averages (peak-speed region of the drive after the step), the
-       model gives 307 mm/s, +6.7 %: the model loses 5.6 % from no load (325.5 mm/s) to 110
+       model gives 306 mm/s, +6.3 %: the model loses 6.7 % from no load (328 mm/s) to 110
        N.m, the bench 14 % (336 to 288 mm/s). The thesis puts 36 of those 48 mm/s on the
        servomotor not reaching its reference speed under load (§4.3), a loaded response its
-       drive model lacks (estimated unloaded, §4.1.3) and ours too (peak 2804 rpm under load
-       against 2871 rpm without); a drive tuning that meets 288 mm/s misses 336 mm/s
-       (docs/identification.md, the trade-off)",
-       value: 307.3 mm/s, margin: 2 %}}
+       drive model lacks (estimated unloaded, §4.1.3) and ours too; a drive tuning that meets
+       288 mm/s misses 336 mm/s (docs/identification.md, the trade-off; 307 mm/s with the
+       drive before 2026-12-24)",
+       value: 306 mm/s, margin: 2 %}}
      # like for like: the thesis divides the cylinder's displacement by the duration of the
      # servomotor's peak-speed region (§4.3), so does peak_region_speed (region: motor speed
      # within 95 % of its peak, chosen before the model's value was seen).  5 % (as first
