@@ -41,7 +41,7 @@ def simulate_fmu_fmpy(
     step: float,
     stop_time: float,
     start_time: float = 0.0,
-    parameters: Mapping[str, float] | None = None,
+    parameters: Mapping[str, float | int | bool | str] | None = None,
     inputs: Mapping[str, Callable[[float], float] | float] | None = None,
     record: Iterable[str] | None = None,
 ) -> ToolResult:

@@ -193,7 +193,7 @@ class Scenario:
     stop_time: float
     about: str = ""
     fmus: dict[str, Path] = field(default_factory=dict)
-    parameters: dict[str, float | int | bool] = field(default_factory=dict)
+    parameters: dict[str, float | int | bool | str] = field(default_factory=dict)
     inputs: dict[str, Signal] = field(default_factory=dict)
     master: MasterSettings = field(default_factory=MasterSettings)
     start_time: float = 0.0
