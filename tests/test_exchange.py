@@ -49,7 +49,7 @@ def _short(sc, t=T_SHORT):
     return dataclasses.replace(sc, stop_time=t)
 
 
-def _jacobi_master(sc, record=REC, t=T_SHORT, fmu_overrides=None):
+def _jacobi_master(sc, record=REC, t=T_SHORT, fmu_overrides=None, step=1e-4):
     """Our master, Jacobi, every FMU at the base step (what libcosim / the container do)."""
     from eha_cosim.master import CoSimulation, Jacobi
     from eha_cosim.runner import build_system
@@ -57,7 +57,7 @@ def _jacobi_master(sc, record=REC, t=T_SHORT, fmu_overrides=None):
     return CoSimulation(
         build_system(sc, fmu_overrides=fmu_overrides),
         Jacobi(),
-        step=1e-4,
+        step=step,
         stop_time=t,
         parameters=sc.parameters,
         inputs=dict(sc.inputs),
@@ -666,14 +666,19 @@ def test_container_fmu_carries_the_scenario_inputs(tmp_path, fmu_dir):
         fmu = tmp_path / f"{yaml.stem}.fmu"
         assert main(["export-fmu", str(yaml), str(fmu)]) == 0
         (tmp_path / "ref.csv").unlink()
-        m = _jacobi_master(sc, record=rec, t=sc.stop_time)
+        # the container's step: the scenario's 0.1 ms, or less where export-fmu's check
+        # rejected it (the step scenario: 0.05 ms)
+        h = float(fmpy.read_model_description(str(fmu)).defaultExperiment.stepSize)
+        m = _jacobi_master(sc, record=rec, t=sc.stop_time, step=h)
         assert m.ok
-        # no settings (the FMU's DefaultExperiment: 0.1 ms), and a 1 ms communication
-        # step (ten fixed steps of the container per call)
-        for every, got in (
-            (1, fmpy.simulate_fmu(str(fmu), output=rec)),
-            (10, fmpy.simulate_fmu(str(fmu), output=rec, output_interval=1e-3)),
+        # no settings (the FMU's DefaultExperiment; fmpy thins its output to at most
+        # about a thousand points, a multiple of the step), and a 1 ms communication step
+        # (many fixed steps of the container per call)
+        for got in (
+            fmpy.simulate_fmu(str(fmu), output=rec),
+            fmpy.simulate_fmu(str(fmu), output=rec, output_interval=1e-3),
         ):
+            every = round((got["time"][1] - got["time"][0]) / h)
             assert np.allclose(got["time"], m.time[::every], rtol=0, atol=1e-12)
             for k in rec:
                 assert _rel(m.data[k][::every], got[k], k) < 1e-11, (yaml.stem, every, k)
@@ -741,6 +746,46 @@ def test_container_fmu_inputs_overridden(tmp_path, scenario, version):
     # given load torque pushes the piston where it is given
     assert np.max(np.abs(every - ignored)) > 1e-3
     assert np.max(np.abs(every - x_ref_only)) > 1e-4  # measured 4.5e-4 m
+
+
+def test_container_fmu_step_chosen_by_its_check(tmp_path, fmu_dir):
+    """export-fmu runs the container it writes in fmpy against the scenario's own run.
+    open_loop_square_alone (its first 0.25 s) at its 0.1 ms: the container's Jacobi
+    exchange goes unstable (p_a 12 800 % rms of its range, measured); the check halves the
+    step until every shared output is within 5 % rms of its range (6.25 us: 3.7 %) and
+    writes the container at that step. A given step that does not agree writes nothing;
+    --no-verify writes it unchecked."""
+    import fmpy
+
+    from eha_cosim.exchange.container import (
+        CONTAINER_TOLERANCE,
+        container_errors,
+        export_container,
+    )
+    from eha_cosim.runner import run_scenario
+    from eha_cosim.scenario import load_scenario
+
+    sc = dataclasses.replace(
+        load_scenario(ROOT / "scenarios" / "open_loop_square_alone.yaml"), stop_time=0.25
+    )
+    assert sc.master.step == 1e-4
+    done = export_container(sc, tmp_path / "OL.fmu")
+    assert done.verified and done.path.exists()
+    assert done.rejected[0][0] == 1e-4 and done.rejected[0][2] > 10  # > 1000 %: unstable
+    assert all(err > CONTAINER_TOLERANCE for _, _, err in done.rejected)
+    assert done.step < 1e-4 and done.worst[1] <= CONTAINER_TOLERANCE
+    md = fmpy.read_model_description(str(done.path))
+    assert float(md.defaultExperiment.stepSize) == done.step
+    # read back: the written file, against a run of its own, gives the errors reported
+    ref = run_scenario(sc, write_files=False, plots=False).result
+    again = container_errors(done.path, ref)
+    assert again.keys() == done.errors.keys()
+    assert all(abs(again[k] - done.errors[k]) < 1e-12 for k in again)
+    with pytest.raises(InputError, match=r"does not reproduce the scenario's run .*1e-05 s"):
+        export_container(sc, tmp_path / "bad.fmu", step=1e-5)
+    assert not (tmp_path / "bad.fmu").exists()
+    unchecked = export_container(sc, tmp_path / "raw.fmu", verify=False)
+    assert unchecked.step == 1e-4 and not unchecked.verified and unchecked.path.exists()
 
 
 def test_container_fmu_unsupported_signal_is_named(tmp_path, scenario):

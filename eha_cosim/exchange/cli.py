@@ -35,9 +35,10 @@ def cmd_export_ssp(args: argparse.Namespace) -> int:
 
 
 def cmd_export_fmu(args: argparse.Namespace) -> int:
-    from .container import export_container_fmu
+    from .container import CONTAINER_TOLERANCE, export_container
 
-    out = export_container_fmu(args.scenario, args.out, step=args.step)
+    done = export_container(args.scenario, args.out, step=args.step, verify=not args.no_verify)
+    out = done.path
     from fmpy.validation import validate_fmu
 
     problems = validate_fmu(str(out))
@@ -47,11 +48,23 @@ def cmd_export_fmu(args: argparse.Namespace) -> int:
         raise InputError("the written FMU does not validate: " + "; ".join(problems[:3]), str(out))
     print(
         f"{out}: container FMU (FMI 2.0 co-simulation, fmpy container_fmu), components coupled "
-        f"every fixed step (Jacobi); communication steps must be multiples of it; the "
+        f"every {done.step:g} s (Jacobi); communication steps must be multiples of it; the "
         f"scenario's input signals are inside (parameter use_external_inputs = true: the "
         f"values given to the inputs drive them instead; use_external.<input> = true: that "
         f"input alone)"
     )
+    for h, name, err in done.rejected:
+        print(f"  rejected {h:g} s: the container's {name} is {err:.0%} rms of its range off")
+    worst = done.worst
+    if not done.verified:
+        print("  not checked against the scenario's run (--no-verify)")
+    elif worst is None:
+        print("  not checked: no output of the container moves in the scenario's run")
+    else:
+        print(
+            f"  checked in fmpy against the scenario's run: worst rms error {worst[1]:.1%} of "
+            f"its range ({worst[0]}; tolerance {CONTAINER_TOLERANCE:.0%})"
+        )
     return 0
 
 
@@ -71,6 +84,12 @@ def register(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) ->
         "--step",
         type=float,
         default=None,
-        help="the container's fixed coupling step in s (default: the scenario's master step)",
+        help="the container's fixed coupling step in s (default: the scenario's master step, "
+        "halved until the container reproduces the scenario's run)",
+    )
+    f.add_argument(
+        "--no-verify",
+        action="store_true",
+        help="write the container without running it against the scenario's run",
     )
     f.set_defaults(func=cmd_export_fmu)

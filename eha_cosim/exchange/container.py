@@ -19,6 +19,11 @@ at the fixed step: the scenario's ``step_multiples`` cannot be expressed (the
 Controller FMU samples itself at ``Ts`` anyway); the equivalent master run is
 :class:`~eha_cosim.master.Jacobi` at the same step with no step multiples.
 
+That exchange is often unstable at the scenario's own step (a stiff hydraulic coupling
+held for a whole step), so the export runs the container it wrote in fmpy against the
+scenario's run and halves the step until they agree (:func:`export_container`,
+docs/exchange.md).
+
 The container's variables (FMI 2.0, value reference 0 = time as the container requires):
 the scenario's driven inputs and every recorded output under their scenario names
 (``Controller.x_ref``, ``LoadBench.x``, ...), and the scenario's parameters as
@@ -40,15 +45,21 @@ ignored.
 
 from __future__ import annotations
 
+import math
 import shutil
 import tempfile
 import uuid
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import InputError
 from .sources import USE_EXTERNAL_ONE, SourceSpec, build_sources_fmu
 
 __all__ = [
+    "CONTAINER_TOLERANCE",
+    "ContainerExport",
+    "container_errors",
+    "export_container",
     "export_container_fmu",
     "container_system",
     "CONTAINER_DEFAULT_OUTPUTS",
@@ -88,6 +99,40 @@ CONTAINER_DEFAULT_OUTPUTS = (
 )
 
 
+#: a container is accepted when every output it shares with the scenario's own run is
+#: within this rms error, as a share of that output's range in the run.  The container is
+#: another coupling (Jacobi, held inputs, every FMU at one step) and cannot equal the
+#: scenario's master; what the check catches is its exchange going unstable, which shows
+#: as errors of tens to thousands of percent (step_inertia at its 0.5 ms: p_b 52 %;
+#: open_loop_square_alone at its 0.1 ms: p_a 13 500 %), against 1-3 % at the steps
+#: where it settles (docs/exchange.md).
+CONTAINER_TOLERANCE = 0.05
+#: with no ``step`` given: the scenario's step, then halved up to this many times
+STEP_HALVINGS = 6
+
+
+@dataclass(frozen=True)
+class ContainerExport:
+    """What :func:`export_container` wrote and how it was checked."""
+
+    path: Path
+    step: float  # the container's fixed coupling step [s]
+    #: output -> rms error against the scenario's run / that output's range (empty:
+    #: unchecked, or no output moves in the scenario's run)
+    errors: dict[str, float] = field(default_factory=dict)
+    #: the steps tried before and rejected: (step [s], worst output, its error)
+    rejected: list[tuple[float, str, float]] = field(default_factory=list)
+    verified: bool = False  # run against the scenario's run (False: --no-verify)
+
+    @property
+    def worst(self) -> tuple[str, float] | None:
+        """The output farthest from the scenario's run, and its error (None: unchecked)."""
+        if not self.errors:
+            return None
+        k = max(self.errors, key=lambda n: self.errors[n])
+        return k, self.errors[k]
+
+
 def export_container_fmu(
     scenario,
     out_path,
@@ -98,11 +143,138 @@ def export_container_fmu(
     model_name: str | None = None,
     parallel: bool = False,
     fmi_version: int = 2,
+    verify: bool = True,
 ) -> Path:
     """Write the scenario's co-simulation system as a container FMU (FMI 2.0 CS, or
-    FMI 3.0 CS with ``fmi_version=3``: the same container library, FMI 3 entry points)."""
+    FMI 3.0 CS with ``fmi_version=3``: the same container library, FMI 3 entry points);
+    returns its path.  See :func:`export_container` for ``step`` and ``verify``."""
+    return export_container(
+        scenario,
+        out_path,
+        step=step,
+        fmu_overrides=fmu_overrides,
+        outputs=outputs,
+        model_name=model_name,
+        parallel=parallel,
+        fmi_version=fmi_version,
+        verify=verify,
+    ).path
+
+
+def export_container(
+    scenario,
+    out_path,
+    *,
+    step: float | None = None,
+    fmu_overrides=None,
+    outputs=None,
+    model_name: str | None = None,
+    parallel: bool = False,
+    fmi_version: int = 2,
+    verify: bool = True,
+) -> ContainerExport:
+    """Write the container FMU and check it: ``verify`` runs the written container in
+    fmpy (``simulate_fmu``, the scenario's signals inside) and compares every output it
+    shares with the scenario's own run (``eha-cosim run``); one off by more than
+    :data:`CONTAINER_TOLERANCE` of its range is rejected.  With no ``step`` the
+    scenario's master step is tried first, then halved (up to :data:`STEP_HALVINGS`
+    times) until the container agrees; a given ``step`` is checked alone.  Nothing is
+    written when no step agrees (an :class:`InputError` with the errors measured)."""
+    from ..runner import load_scenario
+    from ..runner.core import DEFAULT_STEP, build_system, run_scenario
+    from ..scenario import Scenario
+
     if fmi_version not in (2, 3):
         raise InputError(f"fmi_version {fmi_version!r}: expected 2 or 3")
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    where = str(sc.path) if sc.path else None
+    sysd = build_system(sc, fmu_overrides=fmu_overrides)
+    if sysd.monolithic:
+        raise InputError("export-fmu: the system is already one FMU", where)
+    h0 = float(
+        step
+        if step is not None
+        else (sc.master.step if sc.master.step is not None else DEFAULT_STEP)
+    )
+    out_path = Path(out_path)
+    options = dict(
+        outputs=outputs,
+        model_name=model_name or out_path.stem,
+        parallel=parallel,
+        fmi_version=fmi_version,
+    )
+    if not verify:
+        return ContainerExport(_write_container(sc, sysd, h0, out_path, **options), h0)
+    ref = run_scenario(sc, write_files=False, plots=False, fmu_overrides=fmu_overrides)
+    if not ref.complete:
+        raise InputError(
+            f"export-fmu: the scenario's own run ended '{ref.status}' "
+            f"({ref.result.meta.get('message', '')}); there is nothing to check the "
+            "container against (--no-verify writes it unchecked)",
+            where,
+        )
+    steps = [h0] if step is not None else [h0 / 2**k for k in range(STEP_HALVINGS + 1)]
+    work = Path(tempfile.mkdtemp(prefix="eha_container_check_"))
+    rejected: list[tuple[float, str, float]] = []
+    try:
+        for h in steps:
+            trial = _write_container(sc, sysd, h, work / f"{out_path.stem}.fmu", **options)
+            errors = container_errors(trial, ref.result)
+            worst = max(errors, key=lambda n: errors[n], default=None)
+            if worst is None or errors[worst] <= CONTAINER_TOLERANCE:
+                out_path.parent.mkdir(parents=True, exist_ok=True)
+                shutil.move(str(trial), out_path)
+                return ContainerExport(out_path, h, errors, rejected, verified=True)
+            rejected.append((h, worst, errors[worst]))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    tried = "; ".join(f"{h:g} s: {k} {e:.0%}" for h, k, e in rejected)
+    raise InputError(
+        "export-fmu: the container (Jacobi exchange, every FMU at one fixed step) does not "
+        "reproduce the scenario's run within "
+        f"{CONTAINER_TOLERANCE:.0%} rms of each output's range at any step tried ({tried}); "
+        + ("try a smaller --step" if step is not None else "give a smaller --step")
+        + ", or --no-verify to write it unchecked",
+        where,
+    )
+
+
+def container_errors(fmu_path, reference) -> dict[str, float]:
+    """The rms error of each output of container ``fmu_path`` (run by
+    ``fmpy.simulate_fmu`` with no settings: its own inputs and DefaultExperiment) that
+    ``reference`` (a :class:`~eha_cosim.results.Result` of the same scenario) also holds
+    and that moves there, as a share of that output's range in ``reference``; the
+    reference is interpolated on the container's time grid.  A non-finite output is an
+    infinite error.  Empty when no shared output moves (nothing to check by)."""
+    import fmpy
+    import numpy as np
+    from fmpy import read_model_description
+
+    md = read_model_description(str(fmu_path), validate=False)
+    names = [
+        v.name
+        for v in md.modelVariables
+        if v.causality == "output"
+        and v.name in reference.signals
+        and np.ptp(reference.signals[v.name]) > 0
+    ]
+    if not names:
+        return {}
+    got = fmpy.simulate_fmu(str(fmu_path), output=names)
+    out = {}
+    for n in names:
+        y = np.asarray(reference.signals[n], float)
+        e = got[n] - np.interp(got["time"], reference.time, y)
+        rms = float(np.sqrt(np.mean(e * e)))
+        out[n] = rms / float(np.ptp(y)) if np.isfinite(rms) else math.inf
+    return out
+
+
+def _write_container(
+    sc, sysd, h: float, out_path: Path, *, outputs, model_name: str, parallel, fmi_version
+) -> Path:
+    """The container FMU of ``sysd`` (the scenario's system) at fixed step ``h``, written
+    to ``out_path`` (moved into place when complete)."""
     import attrs
     from fmpy import read_model_description
     from fmpy.container_fmu.cli import create_container_fmu
@@ -114,23 +286,7 @@ def export_container_fmu(
         ModelVariable,
     )
 
-    from ..runner import load_scenario
-    from ..runner.core import DEFAULT_STEP, build_system
-    from ..scenario import Scenario
-
-    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    sysd = build_system(sc, fmu_overrides=fmu_overrides)
-    if sysd.monolithic:
-        raise InputError(
-            "export-fmu: the system is already one FMU", str(sc.path) if sc.path else None
-        )
-    h = float(
-        step
-        if step is not None
-        else (sc.master.step if sc.master.step is not None else DEFAULT_STEP)
-    )
-    out_path = Path(out_path)
-    name = model_name or out_path.stem
+    name = model_name
     work = Path(tempfile.mkdtemp(prefix="eha_container_"))
     try:
         comps = {}
