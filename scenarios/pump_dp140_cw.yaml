@@ -9,6 +9,12 @@ about: >-
   is the speed below which no flow leaves the pump (threshold 0.13 l/min = 1 % of the
   12.9 l/min maximum flow).
 system: monolithic:PumpTestBench
+parameters:
+  # the pump bench's motor is not the EHA's: a Kollmorgen AKM 73Q with an AKD drive, peak
+  # torque 111 N.m (thesis App. B.1); carried on the EHA motor's K_t as its current limit
+  # (111 N.m / 0.174 N.m/A = 638 A), so that the drive holds 3000 rpm against 200 bar
+  # (15 N.m) as the bench's did.  The EHA's own drive stops at I_max (~50 A, 8.6 N.m).
+  Servomotor.I_max: 638 A
 inputs:
   Servomotor.u_cmd: {signal: ramp, height: 10 V, duration: 95 s}
   PumpBench.p_set: 140 bar

@@ -8,6 +8,12 @@ about: >-
   the maximum flow of Table 6 at low pressure, the constant external leakage
   coefficient and the drive holding 3000 rpm against the 200 bar load torque.
 system: monolithic:PumpTestBench
+parameters:
+  # the pump bench's motor is not the EHA's: a Kollmorgen AKM 73Q with an AKD drive, peak
+  # torque 111 N.m (thesis App. B.1); carried on the EHA motor's K_t as its current limit
+  # (111 N.m / 0.174 N.m/A = 638 A), so that the drive holds 3000 rpm against 200 bar
+  # (15 N.m) as the bench's did.  The EHA's own drive stops at I_max (~50 A, 8.6 N.m).
+  Servomotor.I_max: 638 A
 inputs:
   Servomotor.u_cmd: 10 V
   PumpBench.p_set: {signal: ramp, start: 2 s, height: 200 bar, duration: 40 s}

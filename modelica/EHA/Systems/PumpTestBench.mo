@@ -18,12 +18,7 @@ model PumpTestBench "Pump characterisation bench (thesis §4.1.2, Fig. 64): serv
   output Real p_a(unit = "Pa") "port A pressure (gauge)";
   output Real p_b(unit = "Pa") "port B pressure (gauge)";
   output Real Q_out(unit = "m3/s") "outlet flow";
-  // The bench's motor is not the EHA's: a Kollmorgen AKM 73Q on an AKD drive, peak
-  // torque 111 N.m (thesis App. B.1).  It is carried on the EHA motor's torque constant
-  // as a current limit, 111 N.m / 0.174 N.m/A = 638 A, so that the drive holds 3000 rpm
-  // against 200 bar (about 15 N.m of pump torque) as the bench's did; the EHA's own
-  // drive (Servomotor.I_max, about 50 A = 8.6 N.m) would stall near 400 rpm there.
-  EHA.Servomotor servomotor(I_max = 638) "servo drive + motor (the bench's peak torque)";
+  EHA.Servomotor servomotor "servo drive + motor";
   EHA.Hydraulics hydraulics "gear pump with its inner circuit; chambers = fixed line volumes";
   EHA.Systems.PumpTestBenchLoad pumpBench "proportional relief valves and instruments";
 equation
