@@ -51,6 +51,7 @@ import tempfile
 import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from ..errors import InputError
 from .sources import USE_EXTERNAL_ONE, SourceSpec, build_sources_fmu
@@ -133,32 +134,11 @@ class ContainerExport:
         return k, self.errors[k]
 
 
-def export_container_fmu(
-    scenario,
-    out_path,
-    *,
-    step: float | None = None,
-    fmu_overrides=None,
-    outputs=None,
-    model_name: str | None = None,
-    parallel: bool = False,
-    fmi_version: int = 2,
-    verify: bool = True,
-) -> Path:
+def export_container_fmu(scenario, out_path, **options: Any) -> Path:
     """Write the scenario's co-simulation system as a container FMU (FMI 2.0 CS, or
     FMI 3.0 CS with ``fmi_version=3``: the same container library, FMI 3 entry points);
-    returns its path.  See :func:`export_container` for ``step`` and ``verify``."""
-    return export_container(
-        scenario,
-        out_path,
-        step=step,
-        fmu_overrides=fmu_overrides,
-        outputs=outputs,
-        model_name=model_name,
-        parallel=parallel,
-        fmi_version=fmi_version,
-        verify=verify,
-    ).path
+    returns its path.  The options are :func:`export_container`'s."""
+    return export_container(scenario, out_path, **options).path
 
 
 def export_container(
