@@ -169,7 +169,9 @@ def rig_recordings(tmp_path_factory):
 @pytest.fixture(scope="module")
 def rig_identified(rig_recordings):
     """Fitted on load110_short, judged on load110_short_b (other step, other load, other
-    noise), both recorded from the independent rig with drawn parameters."""
+    noise), both recorded from the independent rig with drawn parameters.  The whole
+    uncertain set with the default budget, as the command fits when given no options
+    (22 parameters, 736 simulations; until 2026-12-25 five chosen ones in 50)."""
     from eha_cosim.identify.workflow import identify_measured
 
     d, truth = rig_recordings
@@ -177,9 +179,8 @@ def rig_identified(rig_recordings):
         LOAD,
         [d / "a.csv"],
         [f"{d / 'b.csv'}@{LOAD_B}"],
-        parameters=["Kp_w", "Ki_w", "k_aw_w", "V_dead", "p_acc0"],
+        parameters=None,
         out_dir=d / "out",
-        max_evaluations=50,
         plots=False,
         log=None,
     )
@@ -189,26 +190,27 @@ def rig_identified(rig_recordings):
     return rep, held, ratios
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="known miss: the pressures improved to 63 % / 64 % of the nominal model's NRMSE with "
-    "the drive before 2026-12-24; with the delays on the command, the back-EMF feed-forward and "
-    "the re-identified gains the nominal is closer (x 0.015 vs 0.023) and the five fitted "
-    "parameters take p_a only to 87 % (0.065 vs 0.074) and p_b to 81 % (0.100 vs 0.123); "
-    "the dead volume, read back within 25 % of the rig's 16.7 ml before, comes out 7.6 ml",
-)
-def test_identification_on_the_independent_rig_improves_the_held_out_pressures(
-    rig_recordings, rig_identified
-):
+def test_identification_on_the_independent_rig_improves_the_held_out_pressures(rig_identified):
     """Requirement: the identified model's NRMSE on every pressure of the held-out
-    recording is at most 80 % of the nominal model's; read-back: the dead volume within
-    25 % of the rig's drawn one (the rig has its own formulation of the chamber)."""
-    _d, truth = rig_recordings
+    recording is at most 80 % of the nominal model's (measured 2026-12-25: p_a 14 %,
+    p_b 9 %; with 300 simulations 76 % and 72 %; with the five parameters fitted before
+    in 50, 87 % and 81 %)."""
     rep, held, ratios = rig_identified
-    rows = {r["name"]: r for r in rep["parameters"]}
-    assert rows["Hydraulics.V_dead"]["identified"] == pytest.approx(truth.V_dead, rel=0.25)
     for ch in ("p_a", "p_b"):
         assert ratios[ch] <= 0.8, (ch, held["nrmse"][ch])
+
+
+def test_identification_on_the_independent_rig_reads_back_the_dead_volume(
+    rig_recordings, rig_identified
+):
+    """Read-back: the dead volume within 25 % of the rig's drawn one (the rig has its own
+    formulation of the chamber, with a pressure-dependent bulk modulus). Measured
+    2026-12-25: 19.4 ml against 16.7 ml; with 300 simulations 9.8 ml, with the five
+    parameters fitted before 7.6 ml."""
+    _d, truth = rig_recordings
+    rep, _held, _ratios = rig_identified
+    rows = {r["name"]: r for r in rep["parameters"]}
+    assert rows["Hydraulics.V_dead"]["identified"] == pytest.approx(truth.V_dead, rel=0.25)
 
 
 def test_identification_on_the_independent_rig_improves_a_held_out_experiment(
@@ -233,9 +235,13 @@ def test_identification_on_the_independent_rig_improves_a_held_out_experiment(
         assert r["determined"] == (
             r["posterior_over_prior_sigma"] < 1 / 3 and r["on_bound"] is None
         )
-    assert sorted(r["sensitivity_rank"] for r in rep["parameters"]) == [1, 2, 3, 4, 5]
+    from eha_cosim.identify.measured import parameters_for
+
+    n = len(rep["parameters"])
+    assert n == len(parameters_for(None))  # the whole uncertain set
+    assert sorted(r["sensitivity_rank"] for r in rep["parameters"]) == list(range(1, n + 1))
     m = np.array(rep["correlation"]["matrix"])
-    assert m.shape == (5, 5) and np.allclose(np.diag(m), 1.0) and np.allclose(m, m.T)
+    assert m.shape == (n, n) and np.allclose(np.diag(m), 1.0) and np.allclose(m, m.T)
     on_disk = json.loads((d / "out" / "report.json").read_text())
     assert on_disk["parameters"] == rep["parameters"]
 

@@ -29,7 +29,7 @@ def cmd_identify_measured(args):
         channels=chans,
         rate=args.rate,
         out_dir=args.out,
-        max_evaluations=args.max_evaluations or 80,
+        max_evaluations=args.max_evaluations,
         jobs=args.jobs,
         plots=not args.no_plots,
     )
@@ -168,8 +168,8 @@ def register(sub):
         "--max-evaluations",
         type=int,
         default=None,
-        help="simulation budget: on recordings, runs of the experiment set "
-        "(default 80); on the thesis figures, runs of 4 scenarios (~3-7 s "
+        help="simulation budget: on recordings, runs of the experiment set (default "
+        "32 x (parameters + 1)); on the thesis figures, runs of 4 scenarios (~3-7 s "
         "each; default 100)",
     )
     p.add_argument("--max-minutes", type=float, default=15.0, help="wall-time budget (default 15)")

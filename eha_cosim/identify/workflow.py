@@ -30,6 +30,8 @@ from .measured import (
 from .recording import read_recording
 
 __all__ = [
+    "EVALUATIONS_PER_PARAMETER",
+    "default_evaluations",
     "identify_measured",
     "parse_held_out",
     "write_parameters",
@@ -239,6 +241,19 @@ def _correlated_pairs(fit: FitResult, limit: float = 0.8) -> list[dict]:
     return sorted(out, key=lambda d: -abs(d["correlation"]))
 
 
+#: simulations per fitted parameter (and one) of the default budget on recordings
+EVALUATIONS_PER_PARAMETER = 32
+
+
+def default_evaluations(n_params: int) -> int:
+    """The default simulation budget for ``n_params`` parameters: 32 (n + 1), about
+    fifteen Jacobians.  Measured on the independent rig's load110_short (the whole set,
+    22 parameters; held-out NRMSE identified/nominal of p_a): 100 runs 0.80, 300 runs
+    0.76, 700 runs 0.15 (docs/identification.md); the old fixed 80 left the whole set
+    at about one Jacobian."""
+    return EVALUATIONS_PER_PARAMETER * (n_params + 1)
+
+
 def identify_measured(
     scenario_path,
     measured,
@@ -249,7 +264,7 @@ def identify_measured(
     channels=None,
     rate: float = 1000.0,
     out_dir=None,
-    max_evaluations: int = 80,
+    max_evaluations: int | None = None,
     jobs: int = 1,
     plots: bool = True,
     log=print,
@@ -260,6 +275,7 @@ def identify_measured(
     held_out:  ``B.csv`` or ``B.csv@S2.yaml`` (a recording of another experiment)
     parameters: names (``Component.var`` or ``var``) to fit; None = the whole table
     columns:   a mapping as :func:`eha_cosim.identify.recording.parse_columns` returns
+    max_evaluations: the simulation budget (None: :func:`default_evaluations`)
     """
     from ..runner import load_scenario
 
@@ -271,6 +287,8 @@ def identify_measured(
         raise InputError("at least one --measured recording is needed", key="--measured")
     scenario = load_scenario(scenario_path)
     params = parameters_for(parameters)
+    if max_evaluations is None:
+        max_evaluations = default_evaluations(len(params))
     out = Path(out_dir) if out_dir else default_out_dir(scenario_path)
     out.mkdir(parents=True, exist_ok=True)
     fit_exps = [
