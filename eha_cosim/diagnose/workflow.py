@@ -1416,6 +1416,13 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
         elif not keys and best:
             keys = [best]
         lead = [byk_r[k] for k in keys if k in byk_r]
+    # and every effect a bound points at, beyond the leading ones: its fixed-calibration
+    # fit starts where the calibration already stands in for it, so its rank says little
+    byk_r = {c["key"]: c for c in ranked}
+    for eid, where in _pointed_at(ctx, applicable, data).items():
+        if eid in byk_r and byk_r[eid] not in lead:
+            log(f"{eid} joins the multi-start joint fits: {where} bound, beyond which it acts")
+            lead.append(byk_r[eid])
     log(
         f"multi-start joint fit of {', '.join(c['key'] for c in lead)} with the "
         "uncertain set, and each recalibrated without the effect ..."
@@ -1538,6 +1545,38 @@ def _operating_point(data) -> dict:
     if "p_a" in data.meas and "p_b" in data.meas:
         return {"p_abs": float(np.median(np.maximum(data.meas["p_a"], data.meas["p_b"]))) + P_ATM}
     return {}
+
+
+def _pointed_at(ctx, applicable, data) -> dict:
+    """The effects a calibration bound points at: an uncertain parameter that an effect
+    folds into (catalogue ``Effect.absorbed``) sits on the bound the effect moves it
+    toward (``drive_delay``: ``tau_mech`` upper; ``entrained_air``: ``beta`` lower;
+    ``torque_limit``: ``I_max`` lower).  The range is the rig's normal spread and the
+    effect what lies beyond it, so such a bound is the effect's evidence, whatever its
+    fit with the calibration fixed said.  {effect id: "FMU.var (side)"}."""
+    values = {v: p.from_u(x) for (v, p), x in zip(ctx.cal_params, ctx.u_cal)}
+    side = {
+        v: ("lower" if b < 0 else "upper")
+        for (v, _), b in zip(ctx.cal_params, _bound_flags(ctx.u_cal))
+        if b != 0
+    }
+    op = _operating_point(data)
+    out = {}
+    for eid in applicable:
+        e = EFFECTS[eid]
+        if e.absorbed is None or not e.synth_default:
+            continue
+        try:
+            folded = e.absorbed(
+                {f"{e.host}.{k}": v for k, v in e.synth_default.items()}, values, op
+            )
+        except KeyError:  # a parameter it folds into is not in the calibrated set
+            continue
+        for var, val in folded.items():
+            toward = "upper" if val > values[var] else "lower" if val < values[var] else None
+            if toward is not None and side.get(var) == toward:
+                out[eid] = f"{var} ({toward})"
+    return out
 
 
 def _absorbed_start(ctx, effects, effect_values, u_cal, data):
