@@ -1395,6 +1395,7 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
     state, the context judging against it) — else None."""
     st, u_prior, w_prior = ctx.st, ctx.u_prior, ctx.w_prior
     byk = {f["key"]: f for f in fits}
+    byk_r = {c["key"]: c for c in ranked}
     lead, warm = ranked[: st.global_top], {}
     if data.decoupled is not None:
         # the effects that close most of their own half's residual, with the coupled
@@ -1407,7 +1408,6 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
             "decoupled screening (share of its half's residual each closes): "
             + ", ".join(f"{e} {x:.0%}" for e, x in sorted(screen.items(), key=lambda kv: -kv[1]))
         )
-        byk_r = {c["key"]: c for c in ranked}
         keys = [e for e in sorted(screen, key=lambda e: -screen[e]) if screen[e] > 0.1]
         keys = keys[: st.global_top]
         best = ranked[0]["key"] if ranked and ranked[0]["significant"] else None
@@ -1418,7 +1418,6 @@ def _global_stage(ctx, ranked, fits, cal, data, scenario, applicable, nominals, 
         lead = [byk_r[k] for k in keys if k in byk_r]
     # and every effect a bound points at, beyond the leading ones: its fixed-calibration
     # fit starts where the calibration already stands in for it, so its rank says little
-    byk_r = {c["key"]: c for c in ranked}
     for eid, where in _pointed_at(ctx, applicable, data).items():
         if eid in byk_r and byk_r[eid] not in lead:
             log(f"{eid} joins the multi-start joint fits: {where} bound, beyond which it acts")
@@ -1554,7 +1553,7 @@ def _pointed_at(ctx, applicable, data) -> dict:
     ``torque_limit``: ``I_max`` lower).  The range is the rig's normal spread and the
     effect what lies beyond it, so such a bound is the effect's evidence, whatever its
     fit with the calibration fixed said.  {effect id: "FMU.var (side)"}."""
-    values = {v: p.from_u(x) for (v, p), x in zip(ctx.cal_params, ctx.u_cal)}
+    values = ctx.calibrated
     side = {
         v: ("lower" if b < 0 else "upper")
         for (v, _), b in zip(ctx.cal_params, _bound_flags(ctx.u_cal))

@@ -128,10 +128,14 @@ class ContainerExport:
     @property
     def worst(self) -> tuple[str, float] | None:
         """The output farthest from the scenario's run, and its error (None: unchecked)."""
-        if not self.errors:
-            return None
-        k = max(self.errors, key=lambda n: self.errors[n])
-        return k, self.errors[k]
+        return _worst(self.errors)
+
+
+def _worst(errors: dict[str, float]) -> tuple[str, float] | None:
+    if not errors:
+        return None
+    k = max(errors, key=lambda n: errors[n])
+    return k, errors[k]
 
 
 def export_container_fmu(scenario, out_path, **options: Any) -> Path:
@@ -200,12 +204,12 @@ def export_container(
         for h in steps:
             trial = _write_container(sc, sysd, h, work / f"{out_path.stem}.fmu", **options)
             errors = container_errors(trial, ref.result)
-            worst = max(errors, key=lambda n: errors[n], default=None)
-            if worst is None or errors[worst] <= CONTAINER_TOLERANCE:
+            worst = _worst(errors)
+            if worst is None or worst[1] <= CONTAINER_TOLERANCE:
                 out_path.parent.mkdir(parents=True, exist_ok=True)
                 shutil.move(str(trial), out_path)
                 return ContainerExport(out_path, h, errors, rejected, verified=True)
-            rejected.append((h, worst, errors[worst]))
+            rejected.append((h, *worst))
     finally:
         shutil.rmtree(work, ignore_errors=True)
     tried = "; ".join(f"{h:g} s: {k} {e:.0%}" for h, k, e in rejected)
@@ -266,7 +270,7 @@ def _write_container(
         ModelVariable,
     )
 
-    name = model_name
+    name = model_name  # the container's modelName
     work = Path(tempfile.mkdtemp(prefix="eha_container_"))
     try:
         comps = {}
